@@ -1,0 +1,503 @@
+//! Narrow phase: the exact normal overlap δn, normal n and contact point c of two ellipses (and
+//! of two discs, on their own fast path).
+//!
+//! Conventions (MODEL.md, "Geometry"): r = r_j − r_i is the centre-to-centre vector through the
+//! periodic image; the contact normal n is a unit vector from j to i (the normal force on i is
+//! +k_n δn n); the contact point is returned relative to the centre of i (its lever arm).
+//!
+//! Method, for ellipses:
+//! 1. Cheap separating-axis rejections (the centre line, then the two minor axes).
+//! 2. Perram–Wertheim detection: maximise F(λ) = λ(1−λ) rᵀ[(1−λ)M_i + λM_j]⁻¹ r over λ ∈ [0,1]
+//!    by safeguarded Newton on ln F (concave), warm-started from the pair's last λ. Any λ with
+//!    F(λ) ≥ 1 proves separation, so most non-touching pairs stop after one evaluation; the pair
+//!    overlaps iff max F < 1. The maximiser gives the first normal ∝ [(1−λ)M_i + λM_j]⁻¹ r.
+//! 3. Exact refinement to the common normal: minimise over unit u (from i toward j)
+//!    f(u) = h_i(u) + h_j(u) − u·r, with h the support function. At the minimiser the support
+//!    points p_i = r_i + M_i u/h_i and p_j = r_j − M_j u/h_j have antiparallel normals ±u and
+//!    p_i − p_j ∥ u: the common-normal pair of MODEL.md. Its depth δn = f(u) = (p_i − p_j)·u is
+//!    the minimum translation distance, positive iff the ellipses overlap. This is a 1D Newton
+//!    iteration on the normal's angle — the same solution as Newton on the two boundary
+//!    parameters, with one unknown instead of two (see docs/MODEL-NOTES.md). Pairs already in
+//!    contact are warm-started from their last normal and skip step 2: the converged f is the
+//!    signed overlap, and it turns negative continuously when the contact opens.
+//!
+//! The contact point is the midpoint (p_i + p_j)/2 of the two support points.
+
+use super::ellipse::Ellipse;
+
+/// Perram–Wertheim Newton stops when the step in λ is below this.
+pub const PW_LAMBDA_TOLERANCE: f64 = 1e-10;
+/// At most this many Perram–Wertheim Newton iterations.
+pub const PW_MAX_ITERATIONS: u32 = 60;
+/// The common-normal Newton iteration stops when the angle step (radians) is below this.
+pub const NORMAL_ANGLE_TOLERANCE: f64 = 1e-9;
+/// At most this many common-normal Newton iterations.
+pub const NORMAL_MAX_ITERATIONS: u32 = 60;
+/// Largest single rotation of the normal in the common-normal iteration (radians), so that a poor
+/// first guess cannot jump to another branch.
+pub const NORMAL_MAX_STEP: f64 = 0.25;
+
+/// What a pair remembers between evaluations to warm-start the solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairWarmStart {
+    /// The last Perram–Wertheim λ, or NaN when none has been computed.
+    pub lambda: f64,
+    /// x of the last contact's unit normal u from i toward j (u = −n); valid if `in_contact`.
+    pub ux: f64,
+    /// y of the same.
+    pub uy: f64,
+    /// Whether the pair was in contact at the last evaluation.
+    pub in_contact: bool,
+}
+
+impl PairWarmStart {
+    /// A pair with no history.
+    pub const COLD: PairWarmStart = PairWarmStart {
+        lambda: f64::NAN,
+        ux: 0.0,
+        uy: 0.0,
+        in_contact: false,
+    };
+}
+
+impl Default for PairWarmStart {
+    fn default() -> Self {
+        Self::COLD
+    }
+}
+
+/// The geometry of one contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactGeometry {
+    /// Normal overlap δn > 0 (length).
+    pub overlap: f64,
+    /// x of the unit contact normal n, pointing from j to i.
+    pub nx: f64,
+    /// y of the same.
+    pub ny: f64,
+    /// x of the contact point relative to the centre of i, c − r_i.
+    pub cx: f64,
+    /// y of the same.
+    pub cy: f64,
+}
+
+/// Outcome of the Perram–Wertheim stage.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PerramWertheim {
+    /// The last λ evaluated (the maximiser, when the pair overlaps).
+    pub lambda: f64,
+    /// F at that λ.
+    pub value: f64,
+    /// Whether the ellipses overlap (max F < 1).
+    pub overlap: bool,
+    /// Newton iterations used.
+    pub iterations: u32,
+}
+
+/// Maximise the Perram–Wertheim function for ellipses i, j with r = r_j − r_i, starting from λ0
+/// (clamped into (0, 1)). Stops as soon as some F(λ) ≥ 1 proves separation.
+pub fn perram_wertheim(
+    ei: &Ellipse,
+    ej: &Ellipse,
+    rx: f64,
+    ry: f64,
+    lambda0: f64,
+) -> PerramWertheim {
+    // F(λ) = λ(1−λ) q(λ)/D(λ) with q(λ) = rᵀ adj(C) r linear and D(λ) = det C quadratic in λ.
+    let qi = ei.adj_quad(rx, ry);
+    let qj = ej.adj_quad(rx, ry);
+    let di = ei.det();
+    let dj = ej.det();
+    let x = ei.m11 * ej.m22 + ei.m22 * ej.m11 - 2.0 * ei.m12 * ej.m12;
+    let dq = qj - qi;
+    let dd2 = 2.0 * (di + dj - x); // D''
+    let mut lo = 0.0_f64;
+    let mut hi = 1.0_f64;
+    let mut lambda = if lambda0 > 0.0 && lambda0 < 1.0 {
+        lambda0
+    } else {
+        0.5
+    };
+    let mut value = 0.0;
+    let mut iterations = 0;
+    while iterations < PW_MAX_ITERATIONS {
+        iterations += 1;
+        let l1 = 1.0 - lambda;
+        let q = l1 * qi + lambda * qj;
+        let d = l1 * l1 * di + lambda * lambda * dj + lambda * l1 * x;
+        value = lambda * l1 * q / d;
+        if value >= 1.0 {
+            return PerramWertheim {
+                lambda,
+                value,
+                overlap: false,
+                iterations,
+            };
+        }
+        if q <= 0.0 {
+            // r = 0: coincident centres, F ≡ 0.
+            return PerramWertheim {
+                lambda,
+                value: 0.0,
+                overlap: true,
+                iterations,
+            };
+        }
+        // Newton on G = ln F, which is concave on (0, 1).
+        let d1 = -2.0 * l1 * di + 2.0 * lambda * dj + (1.0 - 2.0 * lambda) * x;
+        let dq_q = dq / q;
+        let d1_d = d1 / d;
+        let g1 = 1.0 / lambda - 1.0 / l1 + dq_q - d1_d;
+        let g2 = -1.0 / (lambda * lambda) - 1.0 / (l1 * l1) - dq_q * dq_q - dd2 / d + d1_d * d1_d;
+        if g1 > 0.0 {
+            lo = lambda;
+        } else {
+            hi = lambda;
+        }
+        let mut next = lambda - g1 / g2;
+        if !(next > lo && next < hi) {
+            next = 0.5 * (lo + hi);
+        }
+        let step = next - lambda;
+        lambda = next;
+        if step.abs() < PW_LAMBDA_TOLERANCE {
+            break;
+        }
+    }
+    PerramWertheim {
+        lambda,
+        value,
+        overlap: value < 1.0,
+        iterations,
+    }
+}
+
+/// Result of the common-normal refinement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CommonNormal {
+    /// Signed depth f(u) = h_i + h_j − u·r: the overlap δn if positive, minus the gap along u if
+    /// negative.
+    pub depth: f64,
+    /// Unit normal u from i toward j.
+    pub ux: f64,
+    /// y of the same.
+    pub uy: f64,
+    /// Contact point (p_i + p_j)/2 relative to the centre of i.
+    pub cx: f64,
+    /// y of the same.
+    pub cy: f64,
+    /// Newton iterations used.
+    pub iterations: u32,
+    /// Whether the angle step fell below [`NORMAL_ANGLE_TOLERANCE`].
+    pub converged: bool,
+}
+
+/// Minimise f(u) = h_i(u) + h_j(u) − u·r over unit vectors u, starting from (ux, uy).
+pub fn common_normal(
+    ei: &Ellipse,
+    ej: &Ellipse,
+    rx: f64,
+    ry: f64,
+    ux0: f64,
+    uy0: f64,
+) -> CommonNormal {
+    let (mut ux, mut uy) = (ux0, uy0);
+    let tr_i = ei.trace();
+    let tr_j = ej.trace();
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        // Q = uᵀMu, P = u⊥ᵀMu, R = u⊥ᵀMu⊥ = tr M − Q, with u⊥ = (−u_y, u_x).
+        let (mix, miy) = ei.mul(ux, uy);
+        let (mjx, mjy) = ej.mul(ux, uy);
+        let qi = ux * mix + uy * miy;
+        let qj = ux * mjx + uy * mjy;
+        let pi = -uy * mix + ux * miy;
+        let pj = -uy * mjx + ux * mjy;
+        let hi = qi.sqrt();
+        let hj = qj.sqrt();
+        let ur = ux * rx + uy * ry;
+        let upr = -uy * rx + ux * ry;
+        // f' and f'' with respect to the normal's angle.
+        let d1 = pi / hi + pj / hj - upr;
+        let d2 = (tr_i - 2.0 * qi) / hi - pi * pi / (hi * qi) + (tr_j - 2.0 * qj) / hj
+            - pj * pj / (hj * qj)
+            + ur;
+        let mut step = if d2 > 0.0 {
+            -d1 / d2
+        } else {
+            -d1.signum() * NORMAL_MAX_STEP
+        };
+        step = step.clamp(-NORMAL_MAX_STEP, NORMAL_MAX_STEP);
+        let converged = step.abs() < NORMAL_ANGLE_TOLERANCE;
+        if converged || iterations >= NORMAL_MAX_ITERATIONS || !step.is_finite() {
+            let depth = hi + hj - ur;
+            // p_i − r_i = M_i u/h_i, p_j − r_i = r − M_j u/h_j.
+            let cx = 0.5 * (mix / hi + rx - mjx / hj);
+            let cy = 0.5 * (miy / hi + ry - mjy / hj);
+            return CommonNormal {
+                depth,
+                ux,
+                uy,
+                cx,
+                cy,
+                iterations,
+                converged,
+            };
+        }
+        (ux, uy) = rotate_unit(ux, uy, step);
+    }
+}
+
+/// Rotate the unit vector (ux, uy) by `angle`, renormalising to stop drift over many steps.
+#[inline]
+fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
+    let (s, c) = if angle.abs() < 1e-3 {
+        // Taylor to the order where the remainder is below rounding (|angle|⁶/720 < 2e-21).
+        let a2 = angle * angle;
+        (
+            angle * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)),
+            1.0 - 0.5 * a2 * (1.0 - a2 / 12.0),
+        )
+    } else {
+        angle.sin_cos()
+    };
+    let rx = c * ux - s * uy;
+    let ry = s * ux + c * uy;
+    // One Newton step towards |u| = 1 (exact to rounding for |u|² − 1 ~ 1e-16).
+    let k = 1.5 - 0.5 * (rx * rx + ry * ry);
+    (rx * k, ry * k)
+}
+
+/// Contact of two ellipses with r = r_j − r_i (through the periodic image). Returns the updated
+/// warm start and the contact geometry if they overlap. The caller has already checked that the
+/// bounding circles (radii a_i, a_j) overlap.
+pub fn contact_ellipses(
+    ei: &Ellipse,
+    ej: &Ellipse,
+    rx: f64,
+    ry: f64,
+    warm: PairWarmStart,
+) -> (PairWarmStart, Option<ContactGeometry>) {
+    let (ux0, uy0, lambda) = if warm.in_contact {
+        (warm.ux, warm.uy, warm.lambda)
+    } else {
+        // Separating-axis tests on the centre line and on both minor axes.
+        let r2 = rx * rx + ry * ry;
+        let si = ei.quad(rx, ry).sqrt();
+        let sj = ej.quad(rx, ry).sqrt();
+        if si + sj <= r2 {
+            return (
+                PairWarmStart {
+                    in_contact: false,
+                    ..warm
+                },
+                None,
+            );
+        }
+        let (nix, niy) = (-ei.sin, ei.cos);
+        if (nix * rx + niy * ry).abs() >= ei.b + ej.support(nix, niy) {
+            return (
+                PairWarmStart {
+                    in_contact: false,
+                    ..warm
+                },
+                None,
+            );
+        }
+        let (njx, njy) = (-ej.sin, ej.cos);
+        if (njx * rx + njy * ry).abs() >= ej.b + ei.support(njx, njy) {
+            return (
+                PairWarmStart {
+                    in_contact: false,
+                    ..warm
+                },
+                None,
+            );
+        }
+        let lambda0 = if warm.lambda.is_nan() {
+            si / (si + sj)
+        } else {
+            warm.lambda
+        };
+        let pw = perram_wertheim(ei, ej, rx, ry, lambda0);
+        if !pw.overlap {
+            return (
+                PairWarmStart {
+                    lambda: pw.lambda,
+                    ..PairWarmStart::COLD
+                },
+                None,
+            );
+        }
+        // First normal from the PW maximiser: u ∝ adj[(1−λ)M_i + λM_j] r.
+        let l = pw.lambda;
+        let l1 = 1.0 - l;
+        let c11 = l1 * ei.m11 + l * ej.m11;
+        let c12 = l1 * ei.m12 + l * ej.m12;
+        let c22 = l1 * ei.m22 + l * ej.m22;
+        let mut gx = c22 * rx - c12 * ry;
+        let mut gy = -c12 * rx + c11 * ry;
+        let norm = (gx * gx + gy * gy).sqrt();
+        if norm > 0.0 && norm.is_finite() {
+            gx /= norm;
+            gy /= norm;
+        } else {
+            // Coincident centres: leave along i's minor axis, the shortest way out.
+            gx = -ei.sin;
+            gy = ei.cos;
+        }
+        (gx, gy, l)
+    };
+    let cn = common_normal(ei, ej, rx, ry, ux0, uy0);
+    if cn.depth > 0.0 {
+        let warm = PairWarmStart {
+            lambda,
+            ux: cn.ux,
+            uy: cn.uy,
+            in_contact: true,
+        };
+        let geometry = ContactGeometry {
+            overlap: cn.depth,
+            nx: -cn.ux,
+            ny: -cn.uy,
+            cx: cn.cx,
+            cy: cn.cy,
+        };
+        (warm, Some(geometry))
+    } else {
+        (
+            PairWarmStart {
+                lambda,
+                ..PairWarmStart::COLD
+            },
+            None,
+        )
+    }
+}
+
+/// Contact of two discs of radii r_i, r_j with r = r_j − r_i: δ = r_i + r_j − |r|, exact.
+#[inline]
+pub fn contact_discs(radius_i: f64, radius_j: f64, rx: f64, ry: f64) -> Option<ContactGeometry> {
+    let reach = radius_i + radius_j;
+    let r2 = rx * rx + ry * ry;
+    if r2 >= reach * reach {
+        return None;
+    }
+    let d = r2.sqrt();
+    let (ux, uy) = if d > 0.0 {
+        (rx / d, ry / d)
+    } else {
+        (0.0, 1.0)
+    };
+    let overlap = reach - d;
+    // Midpoint of the support points r_i + R_i u and r_j − R_j u.
+    let lever = radius_i - 0.5 * overlap;
+    Some(ContactGeometry {
+        overlap,
+        nx: -ux,
+        ny: -uy,
+        cx: ux * lever,
+        cy: uy * lever,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn brute_force_mtd(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64) -> f64 {
+        // min over unit n of h_i(n) + h_j(n) − n·r, on a fine grid then golden-section refined.
+        let f = |phi: f64| {
+            let (s, c) = phi.sin_cos();
+            ei.support(c, s) + ej.support(c, s) - (c * rx + s * ry)
+        };
+        let m = 20000;
+        let mut best = (f64::MAX, 0.0);
+        for k in 0..m {
+            let phi = k as f64 * 2.0 * PI / m as f64;
+            let v = f(phi);
+            if v < best.0 {
+                best = (v, phi);
+            }
+        }
+        let (mut a, mut b) = (best.1 - 2.0 * PI / m as f64, best.1 + 2.0 * PI / m as f64);
+        for _ in 0..100 {
+            let m1 = a + (b - a) * 0.381966;
+            let m2 = a + (b - a) * 0.618034;
+            if f(m1) < f(m2) {
+                b = m2;
+            } else {
+                a = m1;
+            }
+        }
+        f(0.5 * (a + b))
+    }
+
+    #[test]
+    fn disc_limit_of_the_ellipse_solver() {
+        let ei = Ellipse::new(0.0, 0.0, 0.5, 0.5, 0.3);
+        let ej = Ellipse::new(0.9, 0.2, 0.45, 0.45, 1.1);
+        let (rx, ry) = (0.9, 0.2);
+        let (_, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+        let g = g.expect("overlap");
+        let exact = 0.95 - (rx * rx + ry * ry as f64).sqrt();
+        assert!((g.overlap - exact).abs() < 1e-12, "{} {}", g.overlap, exact);
+        let d = contact_discs(0.5, 0.45, rx, ry).unwrap();
+        assert!((d.overlap - exact).abs() < 1e-15);
+        assert!((g.nx - d.nx).abs() < 1e-9 && (g.ny - d.ny).abs() < 1e-9);
+    }
+
+    #[test]
+    fn common_normal_matches_brute_force_mtd() {
+        let ei = Ellipse::new(0.0, 0.0, 1.2, 0.4, 0.35);
+        for (k, theta_j) in [0.0, 0.7, 1.5, 2.9].into_iter().enumerate() {
+            let ej = Ellipse::new(0.0, 0.0, 0.9, 0.3, theta_j);
+            let dir = 0.3 + k as f64;
+            let (dx, dy) = (dir.cos(), dir.sin());
+            // Find the touching distance along dir by bisection on the PW test, then overlap a bit.
+            let (mut lo, mut hi) = (0.0, 3.0);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                let pw = perram_wertheim(&ei, &ej, mid * dx, mid * dy, 0.5);
+                if pw.overlap { lo = mid } else { hi = mid }
+            }
+            let dist = lo - 1e-3;
+            let (rx, ry) = (dist * dx, dist * dy);
+            let (_, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+            let g = g.expect("overlap");
+            let bf = brute_force_mtd(&ei, &ej, rx, ry);
+            assert!(
+                (g.overlap - bf).abs() < 1e-9 * bf.max(1e-6) + 1e-13,
+                "{} {}",
+                g.overlap,
+                bf
+            );
+        }
+    }
+
+    #[test]
+    fn separated_pairs_are_not_contacts() {
+        let ei = Ellipse::new(0.0, 0.0, 1.0, 0.3, 0.0);
+        let ej = Ellipse::new(0.0, 0.0, 1.0, 0.3, 0.0);
+        // Side by side, 0.61 apart: gap 0.01.
+        assert!(
+            contact_ellipses(&ei, &ej, 0.0, 0.61, PairWarmStart::COLD)
+                .1
+                .is_none()
+        );
+        // Tip to tip, gap 0.01.
+        assert!(
+            contact_ellipses(&ei, &ej, 2.01, 0.0, PairWarmStart::COLD)
+                .1
+                .is_none()
+        );
+        let g = contact_ellipses(&ei, &ej, 1.99, 0.0, PairWarmStart::COLD)
+            .1
+            .unwrap();
+        assert!((g.overlap - 0.01).abs() < 1e-12);
+        assert!((g.nx + 1.0).abs() < 1e-12 && g.ny.abs() < 1e-12);
+        assert!((g.cx - 0.995).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,157 @@
+//! Model and numerical parameters of a simulation (MODEL.md, "Units and parameters"), validated,
+//! and the quantities derived from them (k_n, k_t, t0, δt, the mobilities).
+
+use super::drag::ChwangWu;
+use super::error::CoreError;
+use super::units::{FLUID_VISCOSITY, PRESSURE};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Time integrator for the overdamped equations of motion.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Heun's method (explicit trapezoid, second order): the paper's integrator.
+    Heun,
+    /// Explicit Euler (first order), for the accuracy study.
+    Euler,
+}
+
+impl Integrator {
+    /// Force evaluations per step.
+    pub fn stages(self) -> usize {
+        match self {
+            Integrator::Heun => 2,
+            Integrator::Euler => 1,
+        }
+    }
+}
+
+/// Largest aspect ratio the model accepts (MODEL.md: 1 ≤ α ≤ 10).
+pub const MAX_ASPECT_RATIO: f64 = 10.0;
+
+/// The parameters of the model that are fixed for a given system (the live ones, friction among
+/// them, are changed through [`crate::core::System::set_live`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelParams {
+    /// Aspect ratio α = a/b, 1 ≤ α ≤ 10 (α = 1: discs).
+    pub aspect_ratio: f64,
+    /// Normal contact stiffness in units of the pressure, k_n/P (paper: 3×10⁴).
+    pub stiffness: f64,
+    /// Tangential to normal stiffness, k_t/k_n (paper: 1/2).
+    pub tangential_ratio: f64,
+    /// Particle friction coefficient μp ≥ 0 (Coulomb cap |f_t| ≤ μp |f_n|).
+    pub friction: f64,
+    /// Time integrator.
+    pub integrator: Integrator,
+    /// Time step in units of the contact time t0 (paper: 0.1).
+    pub dt_over_t0: f64,
+    /// Verlet-list skin in units of d̄: pairs within a_i + a_j + skin are listed.
+    pub skin: f64,
+    /// Multiplier on the top wall's drag ζ_w (1 is the model; preparations may use a more mobile
+    /// wall while dilute).
+    pub wall_drag_scale: f64,
+}
+
+impl Default for ModelParams {
+    fn default() -> Self {
+        ModelParams {
+            aspect_ratio: 3.0,
+            stiffness: 3e4,
+            tangential_ratio: 0.5,
+            friction: 0.4,
+            integrator: Integrator::Heun,
+            dt_over_t0: 0.1,
+            skin: 0.25,
+            wall_drag_scale: 1.0,
+        }
+    }
+}
+
+fn check(
+    ok: bool,
+    field: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> Result<(), CoreError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(CoreError::Parameter {
+            field,
+            value,
+            allowed,
+        })
+    }
+}
+
+impl ModelParams {
+    /// Reject values outside the model's range, naming the field and the allowed range.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        check(
+            self.aspect_ratio >= 1.0 && self.aspect_ratio <= MAX_ASPECT_RATIO,
+            "aspect_ratio",
+            self.aspect_ratio,
+            "1 ≤ α ≤ 10",
+        )?;
+        check(
+            self.stiffness > 0.0,
+            "stiffness",
+            self.stiffness,
+            "k_n/P > 0",
+        )?;
+        check(
+            self.tangential_ratio > 0.0,
+            "tangential_ratio",
+            self.tangential_ratio,
+            "k_t/k_n > 0",
+        )?;
+        check(self.friction >= 0.0, "friction", self.friction, "μp ≥ 0")?;
+        check(self.dt_over_t0 > 0.0, "dt", self.dt_over_t0, "δt/t0 > 0")?;
+        check(self.skin > 0.0, "skin", self.skin, "skin > 0 (in d̄)")?;
+        check(
+            self.wall_drag_scale > 0.0,
+            "wall_drag_scale",
+            self.wall_drag_scale,
+            "> 0",
+        )?;
+        Ok(())
+    }
+}
+
+/// Quantities derived from [`ModelParams`], used in the step loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derived {
+    /// Chwang–Wu coefficients at α.
+    pub drag: ChwangWu,
+    /// Normal stiffness k_n = (k_n/P)·P.
+    pub normal_stiffness: f64,
+    /// Tangential stiffness k_t.
+    pub tangential_stiffness: f64,
+    /// Contact time t0 = 3π η_f c_fa/(k_n √α).
+    pub contact_time: f64,
+    /// Time step δt.
+    pub dt: f64,
+    /// Mobility along the major axis, 1/(3π η_f c_fa).
+    pub mobility_major: f64,
+    /// Mobility along the minor axis, 1/(3π η_f c_fb).
+    pub mobility_minor: f64,
+}
+
+impl Derived {
+    /// Derive from validated parameters.
+    pub fn new(p: &ModelParams) -> Self {
+        let drag = ChwangWu::new(p.aspect_ratio);
+        let normal_stiffness = p.stiffness * PRESSURE;
+        let contact_time = drag.contact_time(normal_stiffness);
+        Derived {
+            drag,
+            normal_stiffness,
+            tangential_stiffness: p.tangential_ratio * normal_stiffness,
+            contact_time,
+            dt: p.dt_over_t0 * contact_time,
+            mobility_major: 1.0 / (3.0 * PI * FLUID_VISCOSITY * drag.c_fa),
+            mobility_minor: 1.0 / (3.0 * PI * FLUID_VISCOSITY * drag.c_fb),
+        }
+    }
+}

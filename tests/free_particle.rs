@@ -1,0 +1,143 @@
+//! MODEL.md checks 1 and 2: a free ellipse in shear follows Jeffery's orbit, and a dragged
+//! ellipse moves with the Chwang–Wu mobilities.
+
+mod common;
+use arrest::core::{Dof, Drive};
+use common::*;
+use std::f64::consts::{PI, TAU};
+
+/// Jeffery's orbit as a function of the imposed strain γ: tan θ = −α⁻¹ tan(α γ/(α²+1)), on the
+/// continuous branch from θ(0) = 0.
+fn jeffery_angle(alpha: f64, strain: f64) -> f64 {
+    let phi = alpha * strain / (alpha * alpha + 1.0);
+    let k = (phi / PI).round();
+    -((phi - k * PI).tan() / alpha).atan() - k * PI
+}
+
+#[test]
+fn free_ellipse_follows_jeffery_orbit_and_period() {
+    let alpha = 3.0;
+    let p = params(alpha, 255.0, 0.0, 0.1);
+    let rate = 1.0;
+    let mut s = free_system(
+        p,
+        20.0,
+        &[ellipse(5.0, 0.0, 0.0, 0.8, alpha)],
+        Drive::Steady {
+            viscous_number: rate,
+        },
+    );
+    let period = TAU * (alpha + 1.0 / alpha) / rate;
+    let mut max_err: f64 = 0.0;
+    let mut prev = (0.0, 0.0);
+    let mut crossing = None;
+    while s.time() < 1.05 * period {
+        s.step().unwrap();
+        let theta = s.positions()[0].theta;
+        let t = s.time();
+        max_err = max_err.max((theta - jeffery_angle(alpha, rate * t)).abs());
+        if crossing.is_none() && theta <= -TAU {
+            // Linear interpolation of the time at which θ = −2π.
+            let (t0, th0) = prev;
+            crossing = Some(t0 + (t - t0) * (-TAU - th0) / (theta - th0));
+        }
+        prev = (t, theta);
+    }
+    assert!(max_err < 1e-5, "angle error {max_err}");
+    let measured = crossing.expect("a full turn");
+    let rel = (measured - period).abs() / period;
+    assert!(
+        rel < 1e-4,
+        "period {measured} vs {period}: relative error {rel}"
+    );
+    // The centre is advected by the fluid at y − y_mid = 0: it stays put.
+    assert!((s.positions()[0].y).abs() < 1e-15);
+}
+
+#[test]
+fn oscillatory_shear_returns_the_ellipse_every_period() {
+    let alpha = 3.0;
+    let p = params(alpha, 255.0, 0.0, 0.1);
+    let drive = Drive::Oscillatory {
+        strain_amplitude: 2.0,
+        viscous_number: 0.5,
+    };
+    let period = drive.period().unwrap();
+    let mut s = free_system(p, 20.0, &[ellipse(5.0, 0.0, 0.0, 0.8, alpha)], drive);
+    let mut max_err: f64 = 0.0;
+    let mut at_period = f64::NAN;
+    while s.time() < period {
+        s.step().unwrap();
+        let theta = s.positions()[0].theta;
+        max_err = max_err.max((theta - jeffery_angle(alpha, s.strain())).abs());
+        at_period = theta;
+    }
+    assert!(max_err < 1e-5, "angle error {max_err}");
+    // Back to (nearly) θ = 0 after one period (the last step overshoots T by < δt).
+    let overshoot = s.time() - period;
+    assert!(overshoot < s.derived().dt);
+    let omega_at_start = -(1.0 / (alpha * alpha + 1.0)) * drive.shear_rate_amplitude();
+    assert!(
+        (at_period - omega_at_start * overshoot).abs() < 1e-5,
+        "θ(T) = {at_period}"
+    );
+}
+
+#[test]
+fn dragged_ellipse_moves_with_chwang_wu_mobility() {
+    let alpha = 3.0;
+    let theta: f64 = 0.3;
+    let p = params(alpha, 1e3, 0.0, 0.1);
+    let mut s = free_system(
+        p,
+        20.0,
+        &[ellipse(5.0, 1.0, theta, 0.8, alpha)],
+        Drive::None,
+    );
+    let drag = s.derived().drag;
+    let (e_x, e_y) = (theta.cos(), theta.sin());
+    let force = 0.7;
+    // Along the major axis.
+    s.set_external_force(Some(vec![Dof {
+        x: force * e_x,
+        y: force * e_y,
+        theta: 0.0,
+    }]))
+    .unwrap();
+    let v = s.velocities()[0];
+    let expect = force / (3.0 * PI * drag.c_fa);
+    assert!((v.x - expect * e_x).abs() < 1e-14 && (v.y - expect * e_y).abs() < 1e-14);
+    // Along the minor axis.
+    s.set_external_force(Some(vec![Dof {
+        x: -force * e_y,
+        y: force * e_x,
+        theta: 0.0,
+    }]))
+    .unwrap();
+    let v = s.velocities()[0];
+    let expect = force / (3.0 * PI * drag.c_fb);
+    assert!((v.x + expect * e_y).abs() < 1e-14 && (v.y - expect * e_x).abs() < 1e-14);
+    // A torque turns it at τ/(4π η_f a b c_Mr).
+    s.set_external_force(Some(vec![Dof {
+        x: 0.0,
+        y: 0.0,
+        theta: 0.2,
+    }]))
+    .unwrap();
+    let v = s.velocities()[0];
+    let expect = 0.2 / (4.0 * PI * 0.8 * (0.8 / alpha) * drag.c_mr);
+    assert!((v.theta - expect).abs() < 1e-14);
+    // Constant force along the major axis: Heun is exact for a uniform translation.
+    s.set_external_force(Some(vec![Dof {
+        x: force * e_x,
+        y: force * e_y,
+        theta: 0.0,
+    }]))
+    .unwrap();
+    let start = s.positions()[0];
+    s.run(1000).unwrap();
+    let end = s.positions()[0];
+    let dist = ((end.x - start.x).powi(2) + (end.y - start.y).powi(2)).sqrt();
+    let expect = force / (3.0 * PI * drag.c_fa) * s.time();
+    assert!((dist - expect).abs() < 1e-10 * expect, "{dist} {expect}");
+}
