@@ -104,11 +104,7 @@ fn overlap_matches_a_fine_polygon_from_1e_minus_6_to_1e_minus_2() {
                 // d̄ = 1: move the pair `depth` closer than touching along the centre line.
                 let s = touch - depth;
                 let r = (s * dir.0, s * dir.1);
-                let ej = Ellipse {
-                    x: r.0,
-                    y: r.1,
-                    ..ej0
-                };
+                let ej = Ellipse { x: r.0, y: r.1, ..ej0 };
                 let (_, g) = contact_ellipses(&ei, &ej, r.0, r.1, PairWarmStart::COLD);
                 let g = g.unwrap_or_else(|| panic!("α = {alpha}, depth {depth}: no contact found"));
                 let reference = polygon_depth(&pa, &pb, r);

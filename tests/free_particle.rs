@@ -23,9 +23,7 @@ fn free_ellipse_follows_jeffery_orbit_and_period() {
         p,
         20.0,
         &[ellipse(5.0, 0.0, 0.0, 0.8, alpha)],
-        Drive::Steady {
-            viscous_number: rate,
-        },
+        Drive::Steady { viscous_number: rate },
     );
     let period = TAU * (alpha + 1.0 / alpha) / rate;
     let mut max_err: f64 = 0.0;
@@ -46,10 +44,7 @@ fn free_ellipse_follows_jeffery_orbit_and_period() {
     assert!(max_err < 1e-5, "angle error {max_err}");
     let measured = crossing.expect("a full turn");
     let rel = (measured - period).abs() / period;
-    assert!(
-        rel < 1e-4,
-        "period {measured} vs {period}: relative error {rel}"
-    );
+    assert!(rel < 1e-4, "period {measured} vs {period}: relative error {rel}");
     // The centre is advected by the fluid at y − y_mid = 0: it stays put.
     assert!((s.positions()[0].y).abs() < 1e-15);
 }
@@ -58,10 +53,7 @@ fn free_ellipse_follows_jeffery_orbit_and_period() {
 fn oscillatory_shear_returns_the_ellipse_every_period() {
     let alpha = 3.0;
     let p = params(alpha, 255.0, 0.0, 0.1);
-    let drive = Drive::Oscillatory {
-        strain_amplitude: 2.0,
-        viscous_number: 0.5,
-    };
+    let drive = Drive::Oscillatory { strain_amplitude: 2.0, viscous_number: 0.5 };
     let period = drive.period().unwrap();
     let mut s = free_system(p, 20.0, &[ellipse(5.0, 0.0, 0.0, 0.8, alpha)], drive);
     let mut max_err: f64 = 0.0;
@@ -77,10 +69,7 @@ fn oscillatory_shear_returns_the_ellipse_every_period() {
     let overshoot = s.time() - period;
     assert!(overshoot < s.derived().dt);
     let omega_at_start = -(1.0 / (alpha * alpha + 1.0)) * drive.shear_rate_amplitude();
-    assert!(
-        (at_period - omega_at_start * overshoot).abs() < 1e-5,
-        "θ(T) = {at_period}"
-    );
+    assert!((at_period - omega_at_start * overshoot).abs() < 1e-5, "θ(T) = {at_period}");
 }
 
 #[test]
@@ -88,52 +77,27 @@ fn dragged_ellipse_moves_with_chwang_wu_mobility() {
     let alpha = 3.0;
     let theta: f64 = 0.3;
     let p = params(alpha, 1e3, 0.0, 0.1);
-    let mut s = free_system(
-        p,
-        20.0,
-        &[ellipse(5.0, 1.0, theta, 0.8, alpha)],
-        Drive::None,
-    );
+    let mut s = free_system(p, 20.0, &[ellipse(5.0, 1.0, theta, 0.8, alpha)], Drive::None);
     let drag = s.derived().drag;
     let (e_x, e_y) = (theta.cos(), theta.sin());
     let force = 0.7;
     // Along the major axis.
-    s.set_external_force(Some(vec![Dof {
-        x: force * e_x,
-        y: force * e_y,
-        theta: 0.0,
-    }]))
-    .unwrap();
+    s.set_external_force(Some(vec![Dof { x: force * e_x, y: force * e_y, theta: 0.0 }])).unwrap();
     let v = s.velocities()[0];
     let expect = force / (3.0 * PI * drag.c_fa);
     assert!((v.x - expect * e_x).abs() < 1e-14 && (v.y - expect * e_y).abs() < 1e-14);
     // Along the minor axis.
-    s.set_external_force(Some(vec![Dof {
-        x: -force * e_y,
-        y: force * e_x,
-        theta: 0.0,
-    }]))
-    .unwrap();
+    s.set_external_force(Some(vec![Dof { x: -force * e_y, y: force * e_x, theta: 0.0 }])).unwrap();
     let v = s.velocities()[0];
     let expect = force / (3.0 * PI * drag.c_fb);
     assert!((v.x + expect * e_y).abs() < 1e-14 && (v.y - expect * e_x).abs() < 1e-14);
     // A torque turns it at τ/(4π η_f a b c_Mr).
-    s.set_external_force(Some(vec![Dof {
-        x: 0.0,
-        y: 0.0,
-        theta: 0.2,
-    }]))
-    .unwrap();
+    s.set_external_force(Some(vec![Dof { x: 0.0, y: 0.0, theta: 0.2 }])).unwrap();
     let v = s.velocities()[0];
     let expect = 0.2 / (4.0 * PI * 0.8 * (0.8 / alpha) * drag.c_mr);
     assert!((v.theta - expect).abs() < 1e-14);
     // Constant force along the major axis: Heun is exact for a uniform translation.
-    s.set_external_force(Some(vec![Dof {
-        x: force * e_x,
-        y: force * e_y,
-        theta: 0.0,
-    }]))
-    .unwrap();
+    s.set_external_force(Some(vec![Dof { x: force * e_x, y: force * e_y, theta: 0.0 }])).unwrap();
     let start = s.positions()[0];
     s.run(1000).unwrap();
     let end = s.positions()[0];

@@ -24,16 +24,8 @@ fn pushed_pair(
     let kn = s.derived().normal_stiffness;
     let rate = kn * mobility_sum(&s);
     s.set_external_force(Some(vec![
-        Dof {
-            x: force * u.0,
-            y: force * u.1,
-            theta: 0.0,
-        },
-        Dof {
-            x: -force * u.0,
-            y: -force * u.1,
-            theta: 0.0,
-        },
+        Dof { x: force * u.0, y: force * u.1, theta: 0.0 },
+        Dof { x: -force * u.0, y: -force * u.1, theta: 0.0 },
     ]))
     .unwrap();
     let overlap = |s: &mut System| s.contacts().map(|c| c.overlap).sum::<f64>();
@@ -55,10 +47,7 @@ fn pushed_pair(
     let q = s.positions();
     let dist = ((q[1].x - q[0].x).powi(2) + (q[1].y - q[0].y).powi(2)).sqrt();
     let expect = contact_distance - force / kn;
-    assert!(
-        (dist - expect).abs() < 1e-9,
-        "distance {dist}, expected {expect}"
-    );
+    assert!((dist - expect).abs() < 1e-9, "distance {dist}, expected {expect}");
     // Symmetric configurations do not rotate.
     assert!(
         q[0].theta.abs() % std::f64::consts::FRAC_PI_2 < 1e-9
@@ -170,34 +159,15 @@ fn disc_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)) {
     let lx = 10.0;
     let mut p = params(1.0, 1e3, friction, 0.1);
     p.wall_drag_scale = 1e15;
-    let one = |x: f64| WallRow {
-        x: vec![x],
-        a: vec![r],
-        b: vec![r],
-        theta: vec![0.0],
-    };
-    let walls = WallsSpec {
-        bottom: one(5.0),
-        top: one(5.0),
-        gap: 50.0,
-    };
-    let disc = Particle {
-        x: 5.0,
-        y: 2.0 * r,
-        theta: 0.0,
-        a: r,
-        b: r,
-    };
+    let one = |x: f64| WallRow { x: vec![x], a: vec![r], b: vec![r], theta: vec![0.0] };
+    let walls = WallsSpec { bottom: one(5.0), top: one(5.0), gap: 50.0 };
+    let disc = Particle { x: 5.0, y: 2.0 * r, theta: 0.0, a: r, b: r };
     let mut s = System::new(p, lx, &[disc], Some(walls), Drive::None).unwrap();
     let normal = 1.0;
     let kn = s.derived().normal_stiffness;
     let lever = r - 0.5 * normal / kn;
-    s.set_external_force(Some(vec![Dof {
-        x: tangential,
-        y: -normal,
-        theta: lever * tangential,
-    }]))
-    .unwrap();
+    s.set_external_force(Some(vec![Dof { x: tangential, y: -normal, theta: lever * tangential }]))
+        .unwrap();
     let relax = 1.0 / (kn * s.derived().mobility_minor);
     while s.time() < 100.0 * relax {
         s.step().unwrap();
@@ -223,34 +193,17 @@ fn disc_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)) {
 #[test]
 fn friction_sticks_below_the_coulomb_cap() {
     let (ft, cap, slip, f) = disc_on_wall(0.4, 0.2);
-    assert!(
-        ft.abs() < cap,
-        "|f_t| = {} must be below the cap {cap}",
-        ft.abs()
-    );
+    assert!(ft.abs() < cap, "|f_t| = {} must be below the cap {cap}", ft.abs());
     // The contact force balances the external load (0.2, −1) up to a slow roll.
-    assert!(
-        (f.0 + 0.2).abs() < 1e-3 && (f.1 - 1.0).abs() < 1e-6,
-        "contact force {f:?}"
-    );
-    assert!(
-        ft.abs() > 0.19,
-        "the spring carries the tangential load: {ft}"
-    );
-    assert!(
-        slip.abs() < 1e-6,
-        "a sticking contact does not slip: v_t = {slip}"
-    );
+    assert!((f.0 + 0.2).abs() < 1e-3 && (f.1 - 1.0).abs() < 1e-6, "contact force {f:?}");
+    assert!(ft.abs() > 0.19, "the spring carries the tangential load: {ft}");
+    assert!(slip.abs() < 1e-6, "a sticking contact does not slip: v_t = {slip}");
 }
 
 #[test]
 fn friction_slides_at_the_coulomb_cap() {
     let (ft, cap, slip, _) = disc_on_wall(0.4, 0.6);
-    assert!(
-        (ft.abs() - cap).abs() < 1e-12 * cap,
-        "|f_t| = {} must equal the cap {cap}",
-        ft.abs()
-    );
+    assert!((ft.abs() - cap).abs() < 1e-12 * cap, "|f_t| = {} must equal the cap {cap}", ft.abs());
     // The normal load is F_n = 1 up to the tilt of the normal as the disc slides over the wall.
     assert!((cap - 0.4).abs() < 0.03, "cap {cap}");
     assert!(slip.abs() > 1e-3, "a sliding contact slips: v_t = {slip}");

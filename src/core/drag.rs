@@ -50,22 +50,12 @@ impl ChwangWu {
         } else {
             let l = ((1.0 + e) / (1.0 - e)).ln();
             let e3 = e * e2;
-            (
-                (-2.0 * e + (1.0 + e2) * l) / e3,
-                (2.0 * e + (3.0 * e2 - 1.0) * l) / e3,
-            )
+            ((-2.0 * e + (1.0 + e2) * l) / e3, (2.0 * e + (3.0 * e2 - 1.0) * l) / e3)
         };
         let c_fa = (8.0 / 3.0) / da_over_e3;
         let c_fb = (16.0 / 3.0) / db_over_e3;
         let c_mr = (4.0 / 3.0) * ((2.0 - e2) / (1.0 - e2)) / da_over_e3;
-        ChwangWu {
-            aspect_ratio,
-            c_fa,
-            c_fb,
-            c_ma: c_fa,
-            c_mb: c_fa / (1.0 - e2),
-            c_mr,
-        }
+        ChwangWu { aspect_ratio, c_fa, c_fb, c_ma: c_fa, c_mb: c_fa / (1.0 - e2), c_mr }
     }
 
     /// Translational drag coefficient along the major axis, ζ_a = 3π η_f c_fa (per length).

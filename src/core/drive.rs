@@ -37,13 +37,7 @@ pub enum Drive {
 impl Drive {
     /// Reject non-physical drives.
     pub fn validate(&self) -> Result<(), CoreError> {
-        let bad = |field, value, allowed| {
-            Err(CoreError::Parameter {
-                field,
-                value,
-                allowed,
-            })
-        };
+        let bad = |field, value, allowed| Err(CoreError::Parameter { field, value, allowed });
         match *self {
             Drive::None => Ok(()),
             Drive::Steady { viscous_number } => {
@@ -52,10 +46,7 @@ impl Drive {
                 }
                 Ok(())
             }
-            Drive::Oscillatory {
-                strain_amplitude,
-                viscous_number,
-            } => {
+            Drive::Oscillatory { strain_amplitude, viscous_number } => {
                 if !(strain_amplitude > 0.0 && strain_amplitude.is_finite()) {
                     return bad("strain_amplitude", strain_amplitude, "γ0 > 0");
                 }
@@ -81,9 +72,9 @@ impl Drive {
     /// Oscillation period T = 2π γ0/γ̇0 (None for non-oscillatory drives).
     pub fn period(&self) -> Option<f64> {
         match *self {
-            Drive::Oscillatory {
-                strain_amplitude, ..
-            } => Some(TAU * strain_amplitude / self.shear_rate_amplitude()),
+            Drive::Oscillatory { strain_amplitude, .. } => {
+                Some(TAU * strain_amplitude / self.shear_rate_amplitude())
+            }
             _ => None,
         }
     }
@@ -105,12 +96,7 @@ pub struct DriveState {
 impl DriveState {
     /// A drive starting at time t with phase 0 and strain 0.
     pub fn new(drive: Drive, time: f64) -> Self {
-        DriveState {
-            drive,
-            time_ref: time,
-            phase_ref: 0.0,
-            strain_ref: 0.0,
-        }
+        DriveState { drive, time_ref: time, phase_ref: 0.0, strain_ref: 0.0 }
     }
 
     /// Phase ψ(t) of an oscillatory drive (0 otherwise).
@@ -137,9 +123,9 @@ impl DriveState {
             Drive::Steady { .. } => {
                 self.strain_ref + self.drive.shear_rate_amplitude() * (time - self.time_ref)
             }
-            Drive::Oscillatory {
-                strain_amplitude, ..
-            } => strain_amplitude * self.phase(time).sin(),
+            Drive::Oscillatory { strain_amplitude, .. } => {
+                strain_amplitude * self.phase(time).sin()
+            }
         }
     }
 
@@ -149,11 +135,7 @@ impl DriveState {
         let strain = self.strain(time);
         self.drive = drive;
         self.time_ref = time;
-        self.phase_ref = if matches!(drive, Drive::Oscillatory { .. }) {
-            phase
-        } else {
-            0.0
-        };
+        self.phase_ref = if matches!(drive, Drive::Oscillatory { .. }) { phase } else { 0.0 };
         self.strain_ref = strain;
     }
 }
@@ -164,10 +146,7 @@ mod tests {
 
     #[test]
     fn oscillatory_rates_follow_model_md() {
-        let d = Drive::Oscillatory {
-            strain_amplitude: 0.1,
-            viscous_number: 0.1,
-        };
+        let d = Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 };
         let rate0 = d.shear_rate_amplitude();
         assert!((rate0 - 0.4 / PI).abs() < 1e-15);
         let period = d.period().unwrap();
@@ -184,22 +163,11 @@ mod tests {
 
     #[test]
     fn live_change_keeps_the_phase() {
-        let mut s = DriveState::new(
-            Drive::Oscillatory {
-                strain_amplitude: 0.1,
-                viscous_number: 0.1,
-            },
-            0.0,
-        );
+        let mut s =
+            DriveState::new(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 }, 0.0);
         let t = 1.234;
         let phase = s.phase(t);
-        s.change(
-            Drive::Oscillatory {
-                strain_amplitude: 1.0,
-                viscous_number: 0.1,
-            },
-            t,
-        );
+        s.change(Drive::Oscillatory { strain_amplitude: 1.0, viscous_number: 0.1 }, t);
         assert!((s.phase(t) - phase).abs() < 1e-15);
     }
 }

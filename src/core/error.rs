@@ -24,11 +24,7 @@ pub enum CoreError {
 impl fmt::Display for CoreError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            CoreError::Parameter {
-                field,
-                value,
-                allowed,
-            } => {
+            CoreError::Parameter { field, value, allowed } => {
                 write!(f, "invalid {field} = {value}: allowed {allowed}")
             }
             CoreError::Setup(msg) => write!(f, "invalid set-up: {msg}"),

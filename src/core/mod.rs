@@ -11,14 +11,18 @@
 //! - [`geometry`]: ellipse shape, broad phase (cell list, Verlet pairs), narrow phase
 //!   (Perram–Wertheim detection, common-normal overlap; discs exactly).
 //! - [`drive`]: steady and oscillatory shear.
-//! - [`system`]: the state, the contact law and the Heun/Euler step.
+//! - [`contact_law`]: harmonic normal force, Coulomb-capped tangential spring, torques.
+//! - [`motion`]: overdamped mobility and the integrator updates.
+//! - [`system`]: the state and the Heun/Euler step.
 //! - [`preparation`]: random and pre-sheared packings.
 //! - [`parallel`]: deterministic chunked parallelism.
 
+pub mod contact_law;
 pub mod drag;
 pub mod drive;
 pub mod error;
 pub mod geometry;
+pub mod motion;
 pub mod parallel;
 pub mod params;
 pub mod preparation;
@@ -30,5 +34,6 @@ pub use drive::{Drive, DriveState};
 pub use error::CoreError;
 pub use params::{Derived, Integrator, ModelParams};
 pub use system::{
-    ContactView, Dof, LiveChange, Particle, System, SystemState, WallRow, WallState, WallsSpec,
+    ContactView, Dof, LiveChange, Particle, Pose, System, SystemState, WallRow, WallState,
+    WallsSpec,
 };

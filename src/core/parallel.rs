@@ -22,15 +22,9 @@ where
     G: Fn(R, R) -> R + Sync,
 {
     if serial() {
-        data.chunks_mut(chunk)
-            .enumerate()
-            .map(|(c, d)| f(c * chunk, d))
-            .reduce(&reduce)
+        data.chunks_mut(chunk).enumerate().map(|(c, d)| f(c * chunk, d)).reduce(&reduce)
     } else {
-        data.par_chunks_mut(chunk)
-            .enumerate()
-            .map(|(c, d)| f(c * chunk, d))
-            .reduce_with(&reduce)
+        data.par_chunks_mut(chunk).enumerate().map(|(c, d)| f(c * chunk, d)).reduce_with(&reduce)
     }
 }
 
@@ -65,6 +59,46 @@ where
             .zip(c.par_chunks_mut(chunk))
             .enumerate()
             .map(|(k, ((a, b), c))| f(k * chunk, a, b, c))
+            .reduce_with(&reduce)
+    }
+}
+
+/// The same over four slices of equal length, chunked alike.
+#[allow(clippy::too_many_arguments)]
+pub fn map_reduce_chunks4<A, B, C, D, R, F, G>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    d: &mut [D],
+    chunk: usize,
+    f: F,
+    reduce: G,
+) -> Option<R>
+where
+    A: Send,
+    B: Send,
+    C: Send,
+    D: Send,
+    R: Send,
+    F: Fn(usize, &mut [A], &mut [B], &mut [C], &mut [D]) -> R + Sync,
+    G: Fn(R, R) -> R + Sync,
+{
+    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
+    if serial() {
+        a.chunks_mut(chunk)
+            .zip(b.chunks_mut(chunk))
+            .zip(c.chunks_mut(chunk))
+            .zip(d.chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, (((a, b), c), d))| f(k * chunk, a, b, c, d))
+            .reduce(&reduce)
+    } else {
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks_mut(chunk))
+            .zip(c.par_chunks_mut(chunk))
+            .zip(d.par_chunks_mut(chunk))
+            .enumerate()
+            .map(|(k, (((a, b), c), d))| f(k * chunk, a, b, c, d))
             .reduce_with(&reduce)
     }
 }

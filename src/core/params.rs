@@ -77,11 +77,7 @@ fn check(
     if ok && value.is_finite() {
         Ok(())
     } else {
-        Err(CoreError::Parameter {
-            field,
-            value,
-            allowed,
-        })
+        Err(CoreError::Parameter { field, value, allowed })
     }
 }
 
@@ -94,12 +90,7 @@ impl ModelParams {
             self.aspect_ratio,
             "1 ≤ α ≤ 10",
         )?;
-        check(
-            self.stiffness > 0.0,
-            "stiffness",
-            self.stiffness,
-            "k_n/P > 0",
-        )?;
+        check(self.stiffness > 0.0, "stiffness", self.stiffness, "k_n/P > 0")?;
         check(
             self.tangential_ratio > 0.0,
             "tangential_ratio",
@@ -109,12 +100,7 @@ impl ModelParams {
         check(self.friction >= 0.0, "friction", self.friction, "μp ≥ 0")?;
         check(self.dt_over_t0 > 0.0, "dt", self.dt_over_t0, "δt/t0 > 0")?;
         check(self.skin > 0.0, "skin", self.skin, "skin > 0 (in d̄)")?;
-        check(
-            self.wall_drag_scale > 0.0,
-            "wall_drag_scale",
-            self.wall_drag_scale,
-            "> 0",
-        )?;
+        check(self.wall_drag_scale > 0.0, "wall_drag_scale", self.wall_drag_scale, "> 0")?;
         Ok(())
     }
 }

@@ -76,10 +76,14 @@ impl PackingSpec {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "until", rename_all = "snake_case")]
 pub enum StopRule {
-    /// When settled, or after `max_time` (in units of the stage's t0).
+    /// When settled — |ẏ_w| t0/h and max |u| t0/d̄ below `tolerance` times the criteria of
+    /// MODEL.md (10⁻⁸ and 10⁻⁶), with t0 that of the *target* stiffness, so that every stage is
+    /// held to the same physical rates — or after `max_time_t0` (in units of the stage's t0).
     Settled {
         /// Cap, in units of t0 at the stage's stiffness.
         max_time_t0: f64,
+        /// Multiplier of the settling criteria (1 for the final stage; looser for soft stages).
+        tolerance: f64,
     },
     /// After this accumulated strain in the stage.
     Strain {
@@ -95,6 +99,8 @@ pub struct ScheduleStage {
     pub label: String,
     /// k_n/P during the stage.
     pub stiffness: f64,
+    /// δt/t0 during the stage.
+    pub dt_over_t0: f64,
     /// Multiplier of the top wall's drag.
     pub wall_drag_scale: f64,
     /// Drive during the stage.
@@ -114,9 +120,9 @@ pub struct StageRecord {
     pub time: f64,
     /// Whether the settling criterion was met (for `Settled` stages).
     pub settled: bool,
-    /// |ẏ_w| t0/h at the end.
+    /// |ẏ_w| t0/h at the end (t0 of the target stiffness).
     pub gap_rate: f64,
-    /// max |u| t0/d̄ at the end.
+    /// max |u| t0/d̄ at the end (t0 of the target stiffness).
     pub max_velocity: f64,
 }
 
@@ -144,6 +150,8 @@ pub struct Progress<'a> {
     pub fraction: f64,
     /// Steps in the stage so far.
     pub steps: u64,
+    /// Latest settling measures (|ẏ_w| t0/h, max |u| t0/d̄), for `Settled` stages.
+    pub settling: Option<(f64, f64)>,
 }
 
 /// Options of the default schedules.
@@ -151,12 +159,22 @@ pub struct Progress<'a> {
 pub struct ScheduleOptions {
     /// k_n/P during the dilute compression (the target is used if it is softer).
     pub compression_stiffness: f64,
+    /// δt/t0 during the dilute compression (the contact network is sparse, so a larger step
+    /// than the target's is stable there).
+    pub compression_dt_over_t0: f64,
     /// Factor between successive stiffness stages of the ramp.
     pub ramp_factor: f64,
+    /// Cap of the dilute compression, in units of its t0.
+    pub compression_max_time_t0: f64,
     /// Cap of each soft stage, in units of its t0.
     pub stage_max_time_t0: f64,
     /// Cap of the final settling at the target, in units of its t0.
     pub settle_max_time_t0: f64,
+    /// Settling tolerance of the soft stages, as a multiple of the final criteria (in physical
+    /// rates). Below 1: the soft stages must finish the slow, drag-limited rearrangements
+    /// (compaction, recompaction after a pre-shear), leaving only the fast elastic relaxation to
+    /// the final stage at the target stiffness.
+    pub soft_tolerance: f64,
     /// k_n/P during the pre-shear (the target is used if it is softer).
     pub preshear_stiffness: f64,
 }
@@ -164,10 +182,13 @@ pub struct ScheduleOptions {
 impl Default for ScheduleOptions {
     fn default() -> Self {
         ScheduleOptions {
-            compression_stiffness: 100.0,
-            ramp_factor: 4.0,
+            compression_stiffness: 30.0,
+            compression_dt_over_t0: 0.2,
+            ramp_factor: 10.0,
+            compression_max_time_t0: 1e5,
             stage_max_time_t0: 2e4,
-            settle_max_time_t0: 2e5,
+            settle_max_time_t0: 3e4,
+            soft_tolerance: 0.1,
             preshear_stiffness: 1e3,
         }
     }
@@ -176,10 +197,7 @@ impl Default for ScheduleOptions {
 /// Draw a major semi-axis from the size distribution.
 fn draw_major(rng: &mut Rng, spec: &PackingSpec) -> f64 {
     let a_mean = mean_major_semi_axis(spec.aspect_ratio);
-    rng.range(
-        (1.0 - spec.polydispersity) * a_mean,
-        (1.0 + spec.polydispersity) * a_mean,
-    )
+    rng.range((1.0 - spec.polydispersity) * a_mean, (1.0 + spec.polydispersity) * a_mean)
 }
 
 /// A rigid wall row tiling [0, lx) without gaps: particles drawn from the size distribution
@@ -315,10 +333,12 @@ pub fn compression_schedule(target: &ModelParams, opts: &ScheduleOptions) -> Vec
     stages.push(ScheduleStage {
         label: format!("compress at k_n/P = {k:.3e}"),
         stiffness: k,
+        dt_over_t0: opts.compression_dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::None,
         stop: StopRule::Settled {
-            max_time_t0: opts.stage_max_time_t0,
+            max_time_t0: opts.compression_max_time_t0,
+            tolerance: opts.soft_tolerance,
         },
     });
     stages.extend(ramp(k, target, opts));
@@ -326,11 +346,10 @@ pub fn compression_schedule(target: &ModelParams, opts: &ScheduleOptions) -> Vec
     stages.push(ScheduleStage {
         label: format!("settle at k_n/P = {k:.3e}"),
         stiffness: k,
+        dt_over_t0: target.dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::None,
-        stop: StopRule::Settled {
-            max_time_t0: opts.settle_max_time_t0,
-        },
+        stop: StopRule::Settled { max_time_t0: opts.settle_max_time_t0, tolerance: 1.0 },
     });
     stages
 }
@@ -343,10 +362,12 @@ fn ramp(from: f64, target: &ModelParams, opts: &ScheduleOptions) -> Vec<Schedule
         stages.push(ScheduleStage {
             label: format!("stiffen to k_n/P = {k:.3e}"),
             stiffness: k,
+            dt_over_t0: target.dt_over_t0,
             wall_drag_scale: 1.0,
             drive: Drive::None,
             stop: StopRule::Settled {
                 max_time_t0: opts.stage_max_time_t0,
+                tolerance: opts.soft_tolerance,
             },
         });
         k *= opts.ramp_factor;
@@ -366,6 +387,7 @@ pub fn preshear_schedule(
     let mut stages = vec![ScheduleStage {
         label: format!("pre-shear at J = {viscous_number}, k_n/P = {k:.3e}"),
         stiffness: k,
+        dt_over_t0: target.dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::Steady { viscous_number },
         stop: StopRule::Strain { strain },
@@ -373,21 +395,22 @@ pub fn preshear_schedule(
     stages.push(ScheduleStage {
         label: format!("stop shear, settle at k_n/P = {k:.3e}"),
         stiffness: k,
+        dt_over_t0: target.dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::None,
         stop: StopRule::Settled {
             max_time_t0: opts.stage_max_time_t0,
+            tolerance: opts.soft_tolerance,
         },
     });
     stages.extend(ramp(k, target, opts));
     stages.push(ScheduleStage {
         label: format!("settle at k_n/P = {:.3e}", target.stiffness),
         stiffness: target.stiffness,
+        dt_over_t0: target.dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::None,
-        stop: StopRule::Settled {
-            max_time_t0: opts.settle_max_time_t0,
-        },
+        stop: StopRule::Settled { max_time_t0: opts.settle_max_time_t0, tolerance: 1.0 },
     });
     stages
 }
@@ -395,21 +418,13 @@ pub fn preshear_schedule(
 /// How often (in steps) the settling criterion is checked.
 const SETTLE_CHECK_EVERY: u64 = 50;
 
-/// Settling measures: (|ẏ_w| t0/h, max |u| t0/d̄) at the current state.
-pub fn settling_measures(system: &mut System) -> (f64, f64) {
-    let t0 = system.derived().contact_time;
+/// Settling measures (|ẏ_w| t0/h, max |u| t0/d̄) at the current state, with the given t0.
+pub fn settling_measures(system: &mut System, t0: f64) -> (f64, f64) {
     let n = system.n_mobile();
     let gap = system.wall_gap().unwrap_or(1.0);
-    let vy = if system.walls().is_some() {
-        system.top_wall_velocity()
-    } else {
-        0.0
-    };
+    let vy = if system.walls().is_some() { system.top_wall_velocity() } else { 0.0 };
     let vel = system.velocities();
-    let vmax = vel[..n]
-        .iter()
-        .map(|v| (v.x * v.x + v.y * v.y).sqrt())
-        .fold(0.0, f64::max);
+    let vmax = vel[..n].iter().map(|v| (v.x * v.x + v.y * v.y).sqrt()).fold(0.0, f64::max);
     (vy.abs() * t0 / gap, vmax * t0)
 }
 
@@ -422,9 +437,11 @@ pub fn run_schedule(
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<Vec<StageRecord>, CoreError> {
     let mut records = Vec::new();
+    let target_t0 = super::params::Derived::new(target).contact_time;
     for (index, stage) in stages.iter().enumerate() {
         let mut params = target.clone();
         params.stiffness = stage.stiffness;
+        params.dt_over_t0 = stage.dt_over_t0;
         params.wall_drag_scale = stage.wall_drag_scale;
         system.set_params(params)?;
         system.set_drive(stage.drive)?;
@@ -436,16 +453,21 @@ pub fn run_schedule(
         loop {
             let elapsed = system.time() - start_time;
             let fraction = match stage.stop {
-                StopRule::Settled { max_time_t0 } => elapsed / (max_time_t0 * t0),
+                StopRule::Settled { max_time_t0, .. } => elapsed / (max_time_t0 * t0),
                 StopRule::Strain { strain } => {
                     (system.accumulated_strain() - start_strain) / strain
                 }
             };
             let steps = system.steps() - start_steps;
             if steps % SETTLE_CHECK_EVERY == 0 {
-                if matches!(stage.stop, StopRule::Settled { .. }) && steps > 0 {
-                    let (gap_rate, vmax) = settling_measures(system);
-                    if gap_rate < SETTLED_GAP_RATE && vmax < SETTLED_VELOCITY {
+                let mut settling = None;
+                if let StopRule::Settled { tolerance, .. } = stage.stop {
+                    let (gap_rate, vmax) = settling_measures(system, target_t0);
+                    settling = Some((gap_rate, vmax));
+                    if steps > 0
+                        && gap_rate < tolerance * SETTLED_GAP_RATE
+                        && vmax < tolerance * SETTLED_VELOCITY
+                    {
                         settled = true;
                         break;
                     }
@@ -456,6 +478,7 @@ pub fn run_schedule(
                     label: &stage.label,
                     fraction: fraction.min(1.0),
                     steps,
+                    settling,
                 };
                 if !progress(&p) {
                     return Err(CoreError::Setup("preparation cancelled".into()));
@@ -466,7 +489,7 @@ pub fn run_schedule(
             }
             system.step()?;
         }
-        let (gap_rate, max_velocity) = settling_measures(system);
+        let (gap_rate, max_velocity) = settling_measures(system, target_t0);
         records.push(StageRecord {
             stage: stage.clone(),
             steps: system.steps() - start_steps,
@@ -491,9 +514,7 @@ pub fn prepare_random(
     target.validate()?;
     packing.validate()?;
     if packing.aspect_ratio != target.aspect_ratio {
-        return Err(CoreError::Setup(
-            "packing and model aspect ratios differ".into(),
-        ));
+        return Err(CoreError::Setup("packing and model aspect ratios differ".into()));
     }
     let (lx, particles, walls) = random_layout(packing, INITIAL_PACKING_FRACTION, target.skin)?;
     let mut system = System::new(target.clone(), lx, &particles, Some(walls), Drive::None)?;
@@ -503,11 +524,7 @@ pub fn prepare_random(
     system.reset_clock();
     Ok((
         system,
-        PreparationRecord {
-            kind: "random".into(),
-            packing: packing.clone(),
-            stages: records,
-        },
+        PreparationRecord { kind: "random".into(), packing: packing.clone(), stages: records },
     ))
 }
 
@@ -537,4 +554,44 @@ pub fn prepare_presheared(
     system.set_drive(Drive::None)?;
     system.reset_clock();
     Ok((system, record))
+}
+
+/// A packing made of `copies` side-by-side copies of `system` along the periodic x direction
+/// (positions x + k L_x, walls likewise), with a fresh contact history and the clock at zero.
+/// Used to make large benchmark packings from a prepared small one.
+pub fn replicate_x(system: &System, copies: usize) -> Result<System, CoreError> {
+    if copies == 0 {
+        return Err(CoreError::Setup("cannot replicate zero copies".into()));
+    }
+    let lx = system.lx();
+    let pos = system.positions();
+    let (a, b) = (system.major_semi_axes(), system.minor_semi_axes());
+    let mut particles = Vec::with_capacity(system.n_mobile() * copies);
+    let mut bottom = WallRow::default();
+    let mut top = WallRow::default();
+    for k in 0..copies {
+        let shift = k as f64 * lx;
+        for i in 0..system.n_mobile() {
+            let p = pos[i];
+            particles.push(Particle {
+                x: p.x.rem_euclid(lx) + shift,
+                y: p.y,
+                theta: p.theta,
+                a: a[i],
+                b: b[i],
+            });
+        }
+        for (range, row) in
+            [(system.bottom_wall_range(), &mut bottom), (system.top_wall_range(), &mut top)]
+        {
+            for i in range {
+                row.x.push(pos[i].x.rem_euclid(lx) + shift);
+                row.a.push(a[i]);
+                row.b.push(b[i]);
+                row.theta.push(pos[i].theta);
+            }
+        }
+    }
+    let walls = system.wall_gap().map(|gap| WallsSpec { bottom, top, gap });
+    System::new(system.params().clone(), lx * copies as f64, &particles, walls, Drive::None)
 }

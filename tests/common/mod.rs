@@ -19,16 +19,23 @@ pub fn params(aspect_ratio: f64, stiffness: f64, friction: f64, dt_over_t0: f64)
 
 /// An ellipse with semi-axes (a, a/α).
 pub fn ellipse(x: f64, y: f64, theta: f64, a: f64, alpha: f64) -> Particle {
-    Particle {
-        x,
-        y,
-        theta,
-        a,
-        b: a / alpha,
-    }
+    Particle { x, y, theta, a, b: a / alpha }
 }
 
 /// A wall-less system in a periodic box of length `lx`.
 pub fn free_system(p: ModelParams, lx: f64, particles: &[Particle], drive: Drive) -> System {
     System::new(p, lx, particles, None, drive).expect("valid set-up")
+}
+
+use arrest::core::preparation::{self, PackingSpec, ScheduleOptions};
+
+/// A random packing of `n` particles prepared and settled at stiffness k_n/P (small and soft, so
+/// that it takes seconds).
+pub fn prepared_packing(n: usize, alpha: f64, friction: f64, stiffness: f64, seed: u64) -> System {
+    let target = params(alpha, stiffness, friction, 0.1);
+    let spec = PackingSpec { count: n, aspect_ratio: alpha, polydispersity: 0.5, seed };
+    let opts = ScheduleOptions::default();
+    let (system, _) =
+        preparation::prepare_random(&target, &spec, &opts, &mut |_| true).expect("preparation");
+    system
 }

@@ -94,9 +94,8 @@ impl CellList {
         }
         let r_max = radius.iter().cloned().fold(0.0, f64::max);
         let cell = 2.0 * r_max + skin;
-        let (y_min, y_max) = y
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        let (y_min, y_max) =
+            y.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)));
         let ncx = (lx / cell).floor() as usize;
         let ncy = (((y_max - y_min) / cell).floor() as usize + 1).max(1);
         let half = 0.5 * lx;

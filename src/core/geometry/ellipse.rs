@@ -103,10 +103,7 @@ impl Ellipse {
         let (st, ct) = t.sin_cos();
         let bx = self.a * ct;
         let by = self.b * st;
-        (
-            self.x + self.cos * bx - self.sin * by,
-            self.y + self.sin * bx + self.cos * by,
-        )
+        (self.x + self.cos * bx - self.sin * by, self.y + self.sin * bx + self.cos * by)
     }
 
     /// Whether the point p lies strictly inside: (p−r)ᵀ M⁻¹ (p−r) < 1.

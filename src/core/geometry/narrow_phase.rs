@@ -29,8 +29,11 @@ use super::ellipse::Ellipse;
 pub const PW_LAMBDA_TOLERANCE: f64 = 1e-10;
 /// At most this many Perram–Wertheim Newton iterations.
 pub const PW_MAX_ITERATIONS: u32 = 60;
-/// The common-normal Newton iteration stops when the angle step (radians) is below this.
-pub const NORMAL_ANGLE_TOLERANCE: f64 = 1e-9;
+/// The common-normal Newton iteration ends when the angle step (radians) is below this; that
+/// last step is applied to second order (residual angle error ~ κ·step², κ the relative
+/// curvature variation: below 10⁻⁸ rad even at the sharpest tips, α = 10), so a pair whose normal
+/// moved less than this since the last step costs a single evaluation.
+pub const NORMAL_ANGLE_TOLERANCE: f64 = 1e-5;
 /// At most this many common-normal Newton iterations.
 pub const NORMAL_MAX_ITERATIONS: u32 = 60;
 /// Largest single rotation of the normal in the common-normal iteration (radians), so that a poor
@@ -52,12 +55,8 @@ pub struct PairWarmStart {
 
 impl PairWarmStart {
     /// A pair with no history.
-    pub const COLD: PairWarmStart = PairWarmStart {
-        lambda: f64::NAN,
-        ux: 0.0,
-        uy: 0.0,
-        in_contact: false,
-    };
+    pub const COLD: PairWarmStart =
+        PairWarmStart { lambda: f64::NAN, ux: 0.0, uy: 0.0, in_contact: false };
 }
 
 impl Default for PairWarmStart {
@@ -113,11 +112,7 @@ pub fn perram_wertheim(
     let dd2 = 2.0 * (di + dj - x); // D''
     let mut lo = 0.0_f64;
     let mut hi = 1.0_f64;
-    let mut lambda = if lambda0 > 0.0 && lambda0 < 1.0 {
-        lambda0
-    } else {
-        0.5
-    };
+    let mut lambda = if lambda0 > 0.0 && lambda0 < 1.0 { lambda0 } else { 0.5 };
     let mut value = 0.0;
     let mut iterations = 0;
     while iterations < PW_MAX_ITERATIONS {
@@ -127,21 +122,11 @@ pub fn perram_wertheim(
         let d = l1 * l1 * di + lambda * lambda * dj + lambda * l1 * x;
         value = lambda * l1 * q / d;
         if value >= 1.0 {
-            return PerramWertheim {
-                lambda,
-                value,
-                overlap: false,
-                iterations,
-            };
+            return PerramWertheim { lambda, value, overlap: false, iterations };
         }
         if q <= 0.0 {
             // r = 0: coincident centres, F ≡ 0.
-            return PerramWertheim {
-                lambda,
-                value: 0.0,
-                overlap: true,
-                iterations,
-            };
+            return PerramWertheim { lambda, value: 0.0, overlap: true, iterations };
         }
         // Newton on G = ln F, which is concave on (0, 1).
         let d1 = -2.0 * l1 * di + 2.0 * lambda * dj + (1.0 - 2.0 * lambda) * x;
@@ -164,12 +149,7 @@ pub fn perram_wertheim(
             break;
         }
     }
-    PerramWertheim {
-        lambda,
-        value,
-        overlap: value < 1.0,
-        iterations,
-    }
+    PerramWertheim { lambda, value, overlap: value < 1.0, iterations }
 }
 
 /// Result of the common-normal refinement.
@@ -223,27 +203,36 @@ pub fn common_normal(
         let d2 = (tr_i - 2.0 * qi) / hi - pi * pi / (hi * qi) + (tr_j - 2.0 * qj) / hj
             - pj * pj / (hj * qj)
             + ur;
-        let mut step = if d2 > 0.0 {
-            -d1 / d2
-        } else {
-            -d1.signum() * NORMAL_MAX_STEP
-        };
-        step = step.clamp(-NORMAL_MAX_STEP, NORMAL_MAX_STEP);
-        let converged = step.abs() < NORMAL_ANGLE_TOLERANCE;
-        if converged || iterations >= NORMAL_MAX_ITERATIONS || !step.is_finite() {
-            let depth = hi + hj - ur;
-            // p_i − r_i = M_i u/h_i, p_j − r_i = r − M_j u/h_j.
-            let cx = 0.5 * (mix / hi + rx - mjx / hj);
-            let cy = 0.5 * (miy / hi + ry - mjy / hj);
+        let newton = d2 > 0.0 && (d1 / d2).abs() < NORMAL_MAX_STEP;
+        let step = if newton { -d1 / d2 } else { -d1.signum() * NORMAL_MAX_STEP };
+        let depth = hi + hj - ur;
+        // Contact point (p_i + p_j)/2 relative to r_i: p_i − r_i = M_i u/h_i, p_j − r_i = r − M_j u/h_j.
+        let cx = 0.5 * (mix / hi + rx - mjx / hj);
+        let cy = 0.5 * (miy / hi + ry - mjy / hj);
+        if newton && step.abs() < NORMAL_ANGLE_TOLERANCE {
+            // Converged: apply the last Newton step to second order in the angle instead of
+            // evaluating again. f(φ+s) = f + f's + f''s²/2, and the support points move with
+            // d(Mu/h)/dφ = M u⊥/h − M u P/h³.
+            let depth = depth + 0.5 * d1 * step;
+            let (mpix, mpiy) = ei.mul(-uy, ux);
+            let (mpjx, mpjy) = ej.mul(-uy, ux);
+            let gi = pi / (hi * qi);
+            let gj = pj / (hj * qj);
+            let dcx = 0.5 * ((mpix / hi - mix * gi) - (mpjx / hj - mjx * gj));
+            let dcy = 0.5 * ((mpiy / hi - miy * gi) - (mpjy / hj - mjy * gj));
+            let (ux, uy) = rotate_unit(ux, uy, step);
             return CommonNormal {
                 depth,
                 ux,
                 uy,
-                cx,
-                cy,
+                cx: cx + step * dcx,
+                cy: cy + step * dcy,
                 iterations,
-                converged,
+                converged: true,
             };
+        }
+        if iterations >= NORMAL_MAX_ITERATIONS || !step.is_finite() {
+            return CommonNormal { depth, ux, uy, cx, cy, iterations, converged: false };
         }
         (ux, uy) = rotate_unit(ux, uy, step);
     }
@@ -251,14 +240,11 @@ pub fn common_normal(
 
 /// Rotate the unit vector (ux, uy) by `angle`, renormalising to stop drift over many steps.
 #[inline]
-fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
+pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
     let (s, c) = if angle.abs() < 1e-3 {
         // Taylor to the order where the remainder is below rounding (|angle|⁶/720 < 2e-21).
         let a2 = angle * angle;
-        (
-            angle * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)),
-            1.0 - 0.5 * a2 * (1.0 - a2 / 12.0),
-        )
+        (angle * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)), 1.0 - 0.5 * a2 * (1.0 - a2 / 12.0))
     } else {
         angle.sin_cos()
     };
@@ -287,48 +273,20 @@ pub fn contact_ellipses(
         let si = ei.quad(rx, ry).sqrt();
         let sj = ej.quad(rx, ry).sqrt();
         if si + sj <= r2 {
-            return (
-                PairWarmStart {
-                    in_contact: false,
-                    ..warm
-                },
-                None,
-            );
+            return (PairWarmStart { in_contact: false, ..warm }, None);
         }
         let (nix, niy) = (-ei.sin, ei.cos);
         if (nix * rx + niy * ry).abs() >= ei.b + ej.support(nix, niy) {
-            return (
-                PairWarmStart {
-                    in_contact: false,
-                    ..warm
-                },
-                None,
-            );
+            return (PairWarmStart { in_contact: false, ..warm }, None);
         }
         let (njx, njy) = (-ej.sin, ej.cos);
         if (njx * rx + njy * ry).abs() >= ej.b + ei.support(njx, njy) {
-            return (
-                PairWarmStart {
-                    in_contact: false,
-                    ..warm
-                },
-                None,
-            );
+            return (PairWarmStart { in_contact: false, ..warm }, None);
         }
-        let lambda0 = if warm.lambda.is_nan() {
-            si / (si + sj)
-        } else {
-            warm.lambda
-        };
+        let lambda0 = if warm.lambda.is_nan() { si / (si + sj) } else { warm.lambda };
         let pw = perram_wertheim(ei, ej, rx, ry, lambda0);
         if !pw.overlap {
-            return (
-                PairWarmStart {
-                    lambda: pw.lambda,
-                    ..PairWarmStart::COLD
-                },
-                None,
-            );
+            return (PairWarmStart { lambda: pw.lambda, ..PairWarmStart::COLD }, None);
         }
         // First normal from the PW maximiser: u ∝ adj[(1−λ)M_i + λM_j] r.
         let l = pw.lambda;
@@ -351,28 +309,12 @@ pub fn contact_ellipses(
     };
     let cn = common_normal(ei, ej, rx, ry, ux0, uy0);
     if cn.depth > 0.0 {
-        let warm = PairWarmStart {
-            lambda,
-            ux: cn.ux,
-            uy: cn.uy,
-            in_contact: true,
-        };
-        let geometry = ContactGeometry {
-            overlap: cn.depth,
-            nx: -cn.ux,
-            ny: -cn.uy,
-            cx: cn.cx,
-            cy: cn.cy,
-        };
+        let warm = PairWarmStart { lambda, ux: cn.ux, uy: cn.uy, in_contact: true };
+        let geometry =
+            ContactGeometry { overlap: cn.depth, nx: -cn.ux, ny: -cn.uy, cx: cn.cx, cy: cn.cy };
         (warm, Some(geometry))
     } else {
-        (
-            PairWarmStart {
-                lambda,
-                ..PairWarmStart::COLD
-            },
-            None,
-        )
+        (PairWarmStart { lambda, ..PairWarmStart::COLD }, None)
     }
 }
 
@@ -385,21 +327,11 @@ pub fn contact_discs(radius_i: f64, radius_j: f64, rx: f64, ry: f64) -> Option<C
         return None;
     }
     let d = r2.sqrt();
-    let (ux, uy) = if d > 0.0 {
-        (rx / d, ry / d)
-    } else {
-        (0.0, 1.0)
-    };
+    let (ux, uy) = if d > 0.0 { (rx / d, ry / d) } else { (0.0, 1.0) };
     let overlap = reach - d;
     // Midpoint of the support points r_i + R_i u and r_j − R_j u.
     let lever = radius_i - 0.5 * overlap;
-    Some(ContactGeometry {
-        overlap,
-        nx: -ux,
-        ny: -uy,
-        cx: ux * lever,
-        cy: uy * lever,
-    })
+    Some(ContactGeometry { overlap, nx: -ux, ny: -uy, cx: ux * lever, cy: uy * lever })
 }
 
 #[cfg(test)]
@@ -468,12 +400,7 @@ mod tests {
             let (_, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
             let g = g.expect("overlap");
             let bf = brute_force_mtd(&ei, &ej, rx, ry);
-            assert!(
-                (g.overlap - bf).abs() < 1e-9 * bf.max(1e-6) + 1e-13,
-                "{} {}",
-                g.overlap,
-                bf
-            );
+            assert!((g.overlap - bf).abs() < 1e-9 * bf.max(1e-6) + 1e-13, "{} {}", g.overlap, bf);
         }
     }
 
@@ -482,20 +409,10 @@ mod tests {
         let ei = Ellipse::new(0.0, 0.0, 1.0, 0.3, 0.0);
         let ej = Ellipse::new(0.0, 0.0, 1.0, 0.3, 0.0);
         // Side by side, 0.61 apart: gap 0.01.
-        assert!(
-            contact_ellipses(&ei, &ej, 0.0, 0.61, PairWarmStart::COLD)
-                .1
-                .is_none()
-        );
+        assert!(contact_ellipses(&ei, &ej, 0.0, 0.61, PairWarmStart::COLD).1.is_none());
         // Tip to tip, gap 0.01.
-        assert!(
-            contact_ellipses(&ei, &ej, 2.01, 0.0, PairWarmStart::COLD)
-                .1
-                .is_none()
-        );
-        let g = contact_ellipses(&ei, &ej, 1.99, 0.0, PairWarmStart::COLD)
-            .1
-            .unwrap();
+        assert!(contact_ellipses(&ei, &ej, 2.01, 0.0, PairWarmStart::COLD).1.is_none());
+        let g = contact_ellipses(&ei, &ej, 1.99, 0.0, PairWarmStart::COLD).1.unwrap();
         assert!((g.overlap - 0.01).abs() < 1e-12);
         assert!((g.nx + 1.0).abs() < 1e-12 && g.ny.abs() < 1e-12);
         assert!((g.cx - 0.995).abs() < 1e-12);

@@ -1,0 +1,189 @@
+//! `arrest bench`: throughput of the full model under oscillatory shear.
+//!
+//! Each case prepares (untimed, cached under `--cache`) a dense sheared packing — a random
+//! packing compressed with the fast schedule, pre-sheared at J = 0.1 with soft contacts and
+//! stiffened to the target — then runs oscillatory shear at γ0 = 0.1, J' = 0.1 for a short
+//! untimed warm-up and `--steps` timed steps, and prints one JSON object per case on stdout:
+//! `particles`, `aspect_ratio`, `friction`, `threads`, `steps`, `wall_secs`,
+//! `particle_steps_per_sec` (mobile particles × steps / wall time), `mean_contacts` (contacts per
+//! force evaluation) and a `profile` of where the time went. Options take comma-separated lists;
+//! the cases are their product. Large N (multiples of 1000 above 2000) are made by replicating
+//! a prepared 1000-particle packing along the periodic x direction.
+
+use super::{UsageError, with_threads};
+use crate::core::preparation::{self, PackingSpec, ScheduleOptions};
+use crate::core::{Drive, ModelParams, System};
+use crate::io::state_file::{self, StateFile};
+use anyhow::{Context, Result};
+use clap::Args;
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Options of `arrest bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Numbers of mobile particles N.
+    #[arg(long, value_delimiter = ',', default_value = "1000")]
+    pub particles: Vec<usize>,
+    /// Aspect ratios α (1 = discs).
+    #[arg(long, value_delimiter = ',', default_value = "3")]
+    pub aspect_ratio: Vec<f64>,
+    /// Friction coefficients μp.
+    #[arg(long, value_delimiter = ',', default_value = "0.4")]
+    pub friction: Vec<f64>,
+    /// Thread counts.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub threads: Vec<usize>,
+    /// Timed steps per case.
+    #[arg(long, default_value_t = 2000)]
+    pub steps: u64,
+    /// Contact stiffness k_n/P.
+    #[arg(long, default_value_t = 3e4)]
+    pub stiffness: f64,
+    /// Seed of the packing.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where prepared packings are cached.
+    #[arg(long, default_value = ".arrest-cache")]
+    pub cache: PathBuf,
+}
+
+/// Steps of oscillatory shear run before timing starts.
+const WARM_UP_STEPS: u64 = 200;
+/// Viscous number of the pre-shear.
+const PRESHEAR_VISCOUS_NUMBER: f64 = 0.1;
+/// Accumulated strain of the pre-shear.
+const PRESHEAR_STRAIN: f64 = 0.5;
+/// Size of the packing that large benchmarks replicate.
+const REPLICATED_BASE: usize = 1000;
+
+fn bench_schedule_options() -> ScheduleOptions {
+    ScheduleOptions { settle_max_time_t0: 5e3, ..ScheduleOptions::default() }
+}
+
+/// A dense sheared packing for (N, α, μ), from the cache or freshly prepared.
+fn packing(args: &BenchArgs, n: usize, alpha: f64, mu: f64) -> Result<System> {
+    let params = ModelParams {
+        aspect_ratio: alpha,
+        friction: mu,
+        stiffness: args.stiffness,
+        ..ModelParams::default()
+    };
+    if n > 2 * REPLICATED_BASE && n % REPLICATED_BASE == 0 {
+        let base = packing(args, REPLICATED_BASE, alpha, mu)?;
+        return preparation::replicate_x(&base, n / REPLICATED_BASE)
+            .context("replicating the packing");
+    }
+    std::fs::create_dir_all(&args.cache)
+        .with_context(|| format!("creating {}", args.cache.display()))?;
+    let path = args
+        .cache
+        .join(format!("bench-n{n}-a{alpha}-mu{mu}-k{}-s{}.state", args.stiffness, args.seed));
+    if path.exists() {
+        let file = state_file::load(&path)?;
+        let mut system = System::from_state(file.state)?;
+        system.set_live(crate::core::LiveChange { friction: Some(mu), ..Default::default() })?;
+        return Ok(system);
+    }
+    eprintln!(
+        "bench: preparing a sheared packing of {n} particles (α = {alpha}, μp = {mu}); cached in {}",
+        path.display()
+    );
+    let spec = PackingSpec { count: n, aspect_ratio: alpha, polydispersity: 0.5, seed: args.seed };
+    let opts = bench_schedule_options();
+    let (system, record) = preparation::prepare_presheared(
+        &params,
+        &spec,
+        PRESHEAR_VISCOUS_NUMBER,
+        PRESHEAR_STRAIN,
+        &opts,
+        &mut |_| true,
+    )?;
+    state_file::save(
+        &path,
+        &StateFile { state: system.to_state(), preparation: Some(record), run: None },
+    )?;
+    Ok(system)
+}
+
+fn run_case(
+    args: &BenchArgs,
+    n: usize,
+    alpha: f64,
+    mu: f64,
+    threads: usize,
+) -> Result<serde_json::Value> {
+    let mut system = packing(args, n, alpha, mu)?;
+    system.set_drive(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 })?;
+    let steps = args.steps;
+    with_threads(Some(threads), || -> Result<serde_json::Value> {
+        system.run(WARM_UP_STEPS)?;
+        system.reset_counters();
+        let start = Instant::now();
+        system.run(steps)?;
+        let wall = start.elapsed().as_secs_f64();
+        let c = *system.counters();
+        let stages = system.params().integrator.stages() as f64;
+        let evaluations = steps as f64 * stages;
+        let mean_contacts = c.contact_evaluations as f64 / evaluations;
+        let accounted = c.pair_secs + c.particle_secs + c.spring_secs + c.rebuild_secs;
+        Ok(json!({
+            "particles": n,
+            "aspect_ratio": alpha,
+            "friction": mu,
+            "stiffness": args.stiffness,
+            "threads": threads,
+            "steps": steps,
+            "wall_secs": wall,
+            "particle_steps_per_sec": n as f64 * steps as f64 / wall,
+            "mean_contacts": mean_contacts,
+            "contacts_per_particle": 2.0 * mean_contacts / n as f64,
+            "pairs": system.pair_count(),
+            "wall_particles": system.n_total() - n,
+            "integrator": "heun",
+            "profile": {
+                "pair_secs": c.pair_secs,
+                "particle_secs": c.particle_secs,
+                "spring_secs": c.spring_secs,
+                "rebuild_secs": c.rebuild_secs,
+                "other_secs": (wall - accounted).max(0.0),
+                "rebuilds": c.rebuilds,
+                "pair_ns_per_pair_evaluation": 1e9 * c.pair_secs / c.pair_evaluations.max(1) as f64,
+            },
+        }))
+    })?
+}
+
+/// Run the benchmark cases.
+pub fn run(args: BenchArgs) -> Result<()> {
+    for &n in &args.particles {
+        if n < 1 {
+            return Err(UsageError("--particles must be at least 1".into()).into());
+        }
+    }
+    for &a in &args.aspect_ratio {
+        if !(1.0..=10.0).contains(&a) {
+            return Err(UsageError(format!("--aspect-ratio {a} is outside 1 ≤ α ≤ 10")).into());
+        }
+    }
+    for &m in &args.friction {
+        if !(m >= 0.0 && m.is_finite()) {
+            return Err(UsageError(format!("--friction {m} must be ≥ 0")).into());
+        }
+    }
+    if args.steps == 0 {
+        return Err(UsageError("--steps must be at least 1".into()).into());
+    }
+    for &n in &args.particles {
+        for &alpha in &args.aspect_ratio {
+            for &mu in &args.friction {
+                for &threads in &args.threads {
+                    let result = run_case(&args, n, alpha, mu, threads)?;
+                    println!("{result}");
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,65 @@
+//! The `arrest` command line: subcommands and their options. Each subcommand lives in its own
+//! module and returns `anyhow::Result`; `main` turns errors into a one-line message and an exit
+//! code (2 for bad input, 1 for failures while running).
+
+pub mod bench;
+pub mod run;
+
+use clap::{Parser, Subcommand};
+
+/// Simulator, viewer and movie maker for dense suspensions of elliptical particles under
+/// oscillatory shear.
+#[derive(Debug, Parser)]
+#[command(name = "arrest", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scene headlessly and write its data (timeseries, cycles, summary, states).
+    Run(run::RunArgs),
+    /// List the built-in scene presets.
+    Presets(run::PresetsArgs),
+    /// Time oscillatory shear of a dense packing and print one JSON object per case.
+    Bench(bench::BenchArgs),
+}
+
+/// A user input error: reported with exit code 2.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Presets(args) => presets_cmd(args),
+        Command::Bench(args) => bench::run(args),
+    }
+}
+
+fn presets_cmd(args: run::PresetsArgs) -> anyhow::Result<()> {
+    run::presets(args)
+}
+
+/// Run `f` on a rayon pool with `threads` threads (all cores if None).
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> anyhow::Result<T> {
+    if threads == Some(0) {
+        return Err(UsageError("--threads must be at least 1".into()).into());
+    }
+    crate::headless::with_pool(threads, f)
+}

@@ -1,0 +1,318 @@
+//! The contact law (MODEL.md, "Forces and torques"), evaluated over the pair list: the narrow
+//! phase of the particle shape, then
+//!
+//! - the harmonic normal force f_n = k_n δn n on i (n from j to i), −f_n on j;
+//! - a scalar tangential spring ξ per contact, force +k_t ξ t on i with t = n rotated by +90°,
+//!   capped by Coulomb: k_t |ξ| ≤ μp k_n δn. The spring rate is the relative tangential
+//!   velocity at the contact point, v_t = [(u_j + ω_j ẑ×(c−r_j)) − (u_i + ω_i ẑ×(c−r_i))]·t;
+//! - torques (c − r_i) × f on i and (c − r_j) × (−f) on j: the normal force has a lever arm on
+//!   an ellipse, which is what turns frictionless ellipses.
+//!
+//! A pass is a pure function of the configuration, the warm starts and the springs it is given;
+//! results go to per-pair stage buffers. The frictionless law is a separate instantiation that
+//! has no spring state at all.
+
+use super::geometry::Ellipse;
+use super::geometry::broad_phase::PairList;
+use super::geometry::narrow_phase::{
+    ContactGeometry, PairWarmStart, contact_discs, contact_ellipses,
+};
+use super::parallel;
+use super::system::{Dof, PassReport};
+
+/// Chunk of pairs processed together (fixed, so results do not depend on the thread count).
+pub const PAIR_CHUNK: usize = 256;
+
+/// Contact force and torques of one pair at one evaluation (zero if not in contact): the part
+/// the force gather reads.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairForce {
+    /// Force on i from j, x.
+    pub fx: f64,
+    /// Force on i from j, y.
+    pub fy: f64,
+    /// Torque on i.
+    pub torque_i: f64,
+    /// Torque on j.
+    pub torque_j: f64,
+}
+
+/// Geometry of one contact at one evaluation; meaningful only when the pair's warm start says
+/// it is in contact.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairContact {
+    /// r_j − r_i through the periodic image, x.
+    pub rx: f64,
+    /// r_j − r_i, y.
+    pub ry: f64,
+    /// Normal overlap δn > 0.
+    pub overlap: f64,
+    /// Normal n (from j to i), x.
+    pub nx: f64,
+    /// Normal, y.
+    pub ny: f64,
+    /// Contact point relative to r_i, x.
+    pub cx: f64,
+    /// Contact point relative to r_i, y.
+    pub cy: f64,
+    /// Tangential spring ξ after the Coulomb cap (0 when frictionless).
+    pub spring: f64,
+}
+
+/// Everything one evaluation writes per pair.
+#[derive(Clone, Debug, Default)]
+pub struct StageBuffers {
+    /// Forces and torques.
+    pub force: Vec<PairForce>,
+    /// Contact geometry (valid where `warm[k].in_contact`).
+    pub contact: Vec<PairContact>,
+    /// Warm starts for the next evaluation; `in_contact` is the contact flag of this one.
+    pub warm: Vec<PairWarmStart>,
+}
+
+impl StageBuffers {
+    /// Size the buffers for `n` pairs.
+    pub fn resize(&mut self, n: usize) {
+        self.force.resize(n, PairForce::default());
+        self.contact.resize(n, PairContact::default());
+        self.warm.resize(n, PairWarmStart::COLD);
+    }
+}
+
+/// The tangential springs a pass starts from.
+pub enum SpringInput<'a> {
+    /// No friction: no springs exist.
+    None,
+    /// The springs ξ_n of the state (first stage of a step).
+    State(&'a [f64]),
+    /// The Heun predictor ξ* = ξ0 + δt v_t0 from the first stage's contacts and velocities.
+    Predicted {
+        /// First-stage buffers.
+        stage0: &'a StageBuffers,
+        /// First-stage velocities (u_x, u_y, ω) of all particles.
+        velocity: &'a [Dof],
+        /// Time step.
+        dt: f64,
+    },
+}
+
+/// Inputs of a pair pass.
+pub struct PairPass<'a> {
+    /// Shapes at the evaluated configuration.
+    pub bodies: &'a [Ellipse],
+    /// The pair list.
+    pub pairs: &'a PairList,
+    /// Warm starts to start from.
+    pub warm_in: &'a [PairWarmStart],
+    /// Springs to start from.
+    pub springs: SpringInput<'a>,
+    /// k_n.
+    pub normal_stiffness: f64,
+    /// k_t.
+    pub tangential_stiffness: f64,
+    /// μp.
+    pub friction: f64,
+}
+
+/// The narrow phase of one particle shape.
+pub trait Shape {
+    /// Contact of bodies i and j with r = r_j − r_i, given the pair's warm start.
+    fn contact(
+        bi: &Ellipse,
+        bj: &Ellipse,
+        rx: f64,
+        ry: f64,
+        warm: PairWarmStart,
+    ) -> (PairWarmStart, Option<ContactGeometry>);
+}
+
+/// Discs: δ = r_i + r_j − |r| exactly, no warm start needed.
+pub struct Discs;
+/// Ellipses: Perram–Wertheim detection, common-normal refinement.
+pub struct Ellipses;
+
+impl Shape for Discs {
+    #[inline]
+    fn contact(
+        bi: &Ellipse,
+        bj: &Ellipse,
+        rx: f64,
+        ry: f64,
+        _warm: PairWarmStart,
+    ) -> (PairWarmStart, Option<ContactGeometry>) {
+        let g = contact_discs(bi.a, bj.a, rx, ry);
+        (PairWarmStart { in_contact: g.is_some(), ..PairWarmStart::COLD }, g)
+    }
+}
+
+impl Shape for Ellipses {
+    #[inline]
+    fn contact(
+        bi: &Ellipse,
+        bj: &Ellipse,
+        rx: f64,
+        ry: f64,
+        warm: PairWarmStart,
+    ) -> (PairWarmStart, Option<ContactGeometry>) {
+        contact_ellipses(bi, bj, rx, ry, warm)
+    }
+}
+
+/// Relative tangential velocity v_t at a contact, from the velocities of i and j.
+#[inline]
+pub fn slip_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
+    let (ljx, ljy) = (c.cx - c.rx, c.cy - c.ry);
+    // Material velocities at the contact point: u + ω ẑ×(c − r), ẑ×(x, y) = (−y, x).
+    let vix = vi.x - vi.theta * c.cy;
+    let viy = vi.y + vi.theta * c.cx;
+    let vjx = vj.x - vj.theta * ljy;
+    let vjy = vj.y + vj.theta * ljx;
+    (vjx - vix) * -c.ny + (vjy - viy) * c.nx
+}
+
+impl PairPass<'_> {
+    /// Evaluate all pairs into `out`, choosing the shape and the friction law.
+    pub fn run(&self, discs: bool, out: &mut StageBuffers) -> PassReport {
+        out.resize(self.pairs.len());
+        let frictional = !matches!(self.springs, SpringInput::None);
+        match (discs, frictional) {
+            (true, true) => self.run_as::<Discs, true>(out),
+            (true, false) => self.run_as::<Discs, false>(out),
+            (false, true) => self.run_as::<Ellipses, true>(out),
+            (false, false) => self.run_as::<Ellipses, false>(out),
+        }
+    }
+
+    fn run_as<S: Shape, const FRICTION: bool>(&self, out: &mut StageBuffers) -> PassReport {
+        parallel::map_reduce_chunks3(
+            &mut out.force,
+            &mut out.contact,
+            &mut out.warm,
+            PAIR_CHUNK,
+            |base, force, contact, warm| self.chunk::<S, FRICTION>(base, force, contact, warm),
+            PassReport::merge,
+        )
+        .unwrap_or_default()
+    }
+
+    fn chunk<S: Shape, const FRICTION: bool>(
+        &self,
+        base: usize,
+        force: &mut [PairForce],
+        contact: &mut [PairContact],
+        warm_out: &mut [PairWarmStart],
+    ) -> PassReport {
+        let mut report = PassReport::default();
+        let kn = self.normal_stiffness;
+        let kt = self.tangential_stiffness;
+        let cap_per_overlap = self.friction * kn / kt;
+        for off in 0..force.len() {
+            let k = base + off;
+            let i = self.pairs.i[k] as usize;
+            let j = self.pairs.j[k] as usize;
+            let bi = &self.bodies[i];
+            let bj = &self.bodies[j];
+            let rx = bj.x + self.pairs.shift[k] - bi.x;
+            let ry = bj.y - bi.y;
+            let warm_in = self.warm_in[k];
+            let reach = bi.a + bj.a;
+            if rx * rx + ry * ry >= reach * reach {
+                // Bounding circles apart.
+                force[off] = PairForce::default();
+                warm_out[off] = PairWarmStart { in_contact: false, ..warm_in };
+                continue;
+            }
+            let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);
+            warm_out[off] = warm;
+            let Some(g) = geometry else {
+                force[off] = PairForce::default();
+                continue;
+            };
+            report.contacts += 1;
+            let fn_mag = kn * g.overlap;
+            let mut fx = fn_mag * g.nx;
+            let mut fy = fn_mag * g.ny;
+            let mut c = PairContact {
+                rx,
+                ry,
+                overlap: g.overlap,
+                nx: g.nx,
+                ny: g.ny,
+                cx: g.cx,
+                cy: g.cy,
+                spring: 0.0,
+            };
+            if FRICTION {
+                let xi = match &self.springs {
+                    SpringInput::None => 0.0,
+                    SpringInput::State(xi) => xi[k],
+                    SpringInput::Predicted { stage0, velocity, dt } => {
+                        if stage0.warm[k].in_contact {
+                            let c0 = &stage0.contact[k];
+                            c0.spring + dt * slip_rate(c0, &velocity[i], &velocity[j])
+                        } else {
+                            // A contact new at this stage starts unstretched.
+                            0.0
+                        }
+                    }
+                };
+                let cap = cap_per_overlap * g.overlap;
+                c.spring = xi.clamp(-cap, cap);
+                let ft = kt * c.spring;
+                fx -= ft * g.ny;
+                fy += ft * g.nx;
+            }
+            // (c − r_i) × f on i; (c − r_j) × (−f) on j with c − r_j = (c − r_i) − r.
+            let torque_i = g.cx * fy - g.cy * fx;
+            let torque_j = (g.cy - ry) * fx - (g.cx - rx) * fy;
+            force[off] = PairForce { fx, fy, torque_i, torque_j };
+            contact[off] = c;
+            let ratio = g.overlap / (bi.b + bj.b);
+            if ratio > report.max_overlap_ratio {
+                report.max_overlap_ratio = ratio;
+            }
+            if !(fx.is_finite() && fy.is_finite() && torque_i.is_finite() && torque_j.is_finite()) {
+                report.nonfinite = true;
+            }
+        }
+        report
+    }
+}
+
+/// End-of-step springs: ξ_{n+1} = ξ0 + δt (v_t0 + v_t1)/2 (Heun, `stage1` given) or ξ0 + δt v_t0
+/// (Euler), where ξ0 is the capped spring of the first stage and v_t is zero at a stage where the
+/// pair is not in contact. A pair in contact at neither stage ends with ξ = 0: the spring is
+/// deleted when the contact has opened.
+pub fn commit_springs(
+    springs: &mut [f64],
+    pairs: &PairList,
+    stage0: &StageBuffers,
+    velocity0: &[Dof],
+    stage1: Option<(&StageBuffers, &[Dof])>,
+    dt: f64,
+) {
+    parallel::for_each_chunk(springs, PAIR_CHUNK, |base, springs| {
+        for (off, xi) in springs.iter_mut().enumerate() {
+            let k = base + off;
+            let i = pairs.i[k] as usize;
+            let j = pairs.j[k] as usize;
+            let (xi0, vt0) = if stage0.warm[k].in_contact {
+                let c = &stage0.contact[k];
+                (c.spring, slip_rate(c, &velocity0[i], &velocity0[j]))
+            } else {
+                (0.0, 0.0)
+            };
+            *xi = match stage1 {
+                None => xi0 + dt * vt0,
+                Some((s1, v1)) => {
+                    let vt1 = if s1.warm[k].in_contact {
+                        slip_rate(&s1.contact[k], &v1[i], &v1[j])
+                    } else {
+                        0.0
+                    };
+                    xi0 + 0.5 * dt * (vt0 + vt1)
+                }
+            };
+        }
+    });
+}

@@ -1,0 +1,194 @@
+//! Overdamped motion of the mobile particles (MODEL.md, "Fluid and motion") and the integrator
+//! updates (Heun's predictor and corrector, explicit Euler).
+//!
+//! Force balance gives the velocity directly:
+//! u = u_f(y) + (1/(3π η_f)) [(e eᵀ)/c_fa + (I − e eᵀ)/c_fb] F,
+//! ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)] / c_Mr,
+//! with the fluid u_f(y) = (γ̇ (y − y_mid), 0), ω_f = −γ̇/2, and F, τ the summed contact force and
+//! torque. The major-axis direction e = (cos θ, sin θ) is kept as a unit vector next to θ and
+//! turned by the same angle increment (no trigonometry per step); it is re-derived from θ at every
+//! pair-list rebuild.
+
+use super::contact_law::PairForce;
+use super::drag::ChwangWu;
+use super::geometry::Ellipse;
+use super::geometry::broad_phase::PairList;
+use super::geometry::narrow_phase::rotate_unit;
+use super::params::Derived;
+use super::system::{Dof, PassReport, Pose};
+use super::units::FLUID_VISCOSITY;
+use std::f64::consts::PI;
+
+/// Particles processed together (fixed, so results do not depend on the thread count).
+pub const PARTICLE_CHUNK: usize = 128;
+
+/// Per-particle scratch of a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Scratch {
+    /// Start-of-step pose (Heun).
+    pub pose0: Pose,
+    /// Contact force and torque (F_x, F_y, τ) at the last evaluation.
+    pub force: Dof,
+}
+
+/// What the particle pass does after computing velocities.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Advance {
+    /// Velocities only (an evaluation between steps).
+    None,
+    /// Save S_n, then S* = S_n + δt v0.
+    Predictor,
+    /// S_{n+1} = S_n + δt (v0 + v1)/2.
+    Corrector,
+    /// S_{n+1} = S_n + δt v0.
+    Euler,
+}
+
+/// Overdamped mobilities.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mobility {
+    /// 1/(3π η_f c_fa).
+    pub major: f64,
+    /// 1/(3π η_f c_fb).
+    pub minor: f64,
+    /// Chwang–Wu coefficients (c_Ma, c_Mb, c_Mr).
+    pub drag: ChwangWu,
+}
+
+impl Mobility {
+    /// From the derived parameters.
+    pub fn new(d: &Derived) -> Self {
+        Mobility { major: d.mobility_major, minor: d.mobility_minor, drag: d.drag }
+    }
+}
+
+/// The body of a particle at pose p.
+#[inline]
+pub fn body_of(p: &Pose, a: f64, b: f64) -> Ellipse {
+    Ellipse::with_direction(p.x, p.y, a, b, p.cos, p.sin)
+}
+
+/// Sum of the contact forces and torques on particle p over its incident pairs, in pair order
+/// (the same order whatever the thread count). Pairs not in contact contribute exact zeros.
+#[inline]
+pub fn gather(force: &[PairForce], pairs: &PairList, p: usize) -> Dof {
+    let mut f = Dof::default();
+    for &e in pairs.incident(p) {
+        let o = &force[(e >> 1) as usize];
+        if e & 1 == 0 {
+            f.x += o.fx;
+            f.y += o.fy;
+            f.theta += o.torque_i;
+        } else {
+            f.x -= o.fx;
+            f.y -= o.fy;
+            f.theta += o.torque_j;
+        }
+    }
+    f
+}
+
+/// Inputs of a particle pass over the mobile particles.
+pub struct ParticlePass<'a> {
+    /// Pair forces of the evaluated stage.
+    pub force: &'a [PairForce],
+    /// Pair list (for its incidence).
+    pub pairs: &'a PairList,
+    /// External forces and torques (tests).
+    pub external: Option<&'a [Dof]>,
+    /// Major semi-axes.
+    pub a: &'a [f64],
+    /// Minor semi-axes.
+    pub b: &'a [f64],
+    /// Positions at the last rebuild (skin criterion).
+    pub ref_pos: &'a [(f64, f64)],
+    /// Fluid shear rate γ̇ at this stage.
+    pub shear_rate: f64,
+    /// Middle line y_mid of the fluid profile.
+    pub y_mid: f64,
+    /// Mobilities.
+    pub mobility: Mobility,
+    /// Time step.
+    pub dt: f64,
+    /// What to do after the velocities.
+    pub advance: Advance,
+    /// First-stage velocities (for the corrector).
+    pub vel0: &'a [Dof],
+}
+
+impl ParticlePass<'_> {
+    /// Process the chunk of mobile particles starting at `base`.
+    pub fn run(
+        &self,
+        base: usize,
+        pose: &mut [Pose],
+        scratch: &mut [Scratch],
+        vel: &mut [Dof],
+        bodies: &mut [Ellipse],
+    ) -> PassReport {
+        let mut report = PassReport::default();
+        let m = &self.mobility;
+        let dm = m.major - m.minor;
+        let vorticity = -0.5 * self.shear_rate;
+        let dt = self.dt;
+        for off in 0..pose.len() {
+            let p = base + off;
+            let contact = gather(self.force, self.pairs, p);
+            scratch[off].force = contact;
+            let mut f = contact;
+            if let Some(ext) = self.external {
+                f.x += ext[p].x;
+                f.y += ext[p].y;
+                f.theta += ext[p].theta;
+            }
+            let q = pose[off];
+            let (c, s) = (q.cos, q.sin);
+            let ef = c * f.x + s * f.y;
+            let ux = self.shear_rate * (q.y - self.y_mid) + m.minor * f.x + dm * ef * c;
+            let uy = m.minor * f.y + dm * ef * s;
+            let coupling = m.drag.c_ma * c * c + m.drag.c_mb * s * s;
+            let rotational_drag = 4.0 * PI * FLUID_VISCOSITY * self.a[p] * self.b[p];
+            let omega = (coupling * vorticity + f.theta / rotational_drag) / m.drag.c_mr;
+            let v = Dof { x: ux, y: uy, theta: omega };
+            vel[off] = v;
+            if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {
+                report.nonfinite = true;
+            }
+            let next = match self.advance {
+                Advance::None => continue,
+                Advance::Predictor => {
+                    scratch[off].pose0 = q;
+                    advance(&q, &v, dt)
+                }
+                Advance::Corrector => {
+                    let v0 = self.vel0[p];
+                    let mean = Dof {
+                        x: 0.5 * (v0.x + v.x),
+                        y: 0.5 * (v0.y + v.y),
+                        theta: 0.5 * (v0.theta + v.theta),
+                    };
+                    advance(&scratch[off].pose0, &mean, dt)
+                }
+                Advance::Euler => advance(&q, &v, dt),
+            };
+            pose[off] = next;
+            bodies[off] = body_of(&next, self.a[p], self.b[p]);
+            if matches!(self.advance, Advance::Corrector | Advance::Euler) {
+                let (rx, ry) = self.ref_pos[p];
+                let d2 = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);
+                if d2 > report.max_displacement2 {
+                    report.max_displacement2 = d2;
+                }
+            }
+        }
+        report
+    }
+}
+
+/// Pose q moved by velocity v over dt: x += dt u, θ += dt ω, e turned by dt ω.
+#[inline]
+fn advance(q: &Pose, v: &Dof, dt: f64) -> Pose {
+    let turn = dt * v.theta;
+    let (cos, sin) = rotate_unit(q.cos, q.sin, turn);
+    Pose { x: q.x + dt * v.x, y: q.y + dt * v.y, theta: q.theta + turn, cos, sin }
+}

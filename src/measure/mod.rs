@@ -1,0 +1,16 @@
+//! The paper's measurements (MODEL.md, "Measurements"), reading the core's state. Nothing here
+//! changes the simulation: a measured run and an unmeasured one are bit-identical.
+//!
+//! - [`instant`]: φ, Z (with and without rattlers), S2, θ_{e·ŷ}, the stress tensor, over the
+//!   measurement window (particles more than `wall_exclusion` d̄ from either wall line);
+//! - [`cycle`]: per-oscillation J', μ', μ'', |μ*|, η', η'', |η*| and shear-rate-weighted φ, Z, S2;
+//! - [`stats`]: means with block-averaging standard errors;
+//! - [`relaxation`]: exponential relaxation fits over accumulated strain.
+
+pub mod asymmetry;
+pub mod cycle;
+pub mod instant;
+pub mod relaxation;
+pub mod stats;
+
+pub use instant::{MeasureSet, Sample, Stress, Window};

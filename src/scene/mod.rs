@@ -1,0 +1,8 @@
+//! Scenes as data: presets (`presets/*.toml`, embedded in the binary) parsed with serde,
+//! overridden from the command line (`--set section.key=value`) and validated with messages that
+//! name the key, the value and the allowed range.
+
+pub mod builtin;
+pub mod preset;
+
+pub use preset::{Preset, PresetError};

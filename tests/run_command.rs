@@ -1,0 +1,255 @@
+//! `arrest run` end to end, through the real binary: the files it writes, byte-identical
+//! results for any thread count, resuming a run killed with SIGKILL, and the rejection of bad
+//! presets (exit code 2, a message naming the key and range, no output directory).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+fn arrest() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_arrest"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("arrest-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run_ok(args: &[&str]) -> Output {
+    let out = arrest().args(args).output().expect("arrest runs");
+    assert!(
+        out.status.success(),
+        "arrest {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Every output file except `summary.json`, whose `run` block records wall time and threads.
+fn data_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files = Vec::new();
+    for name in [
+        "timeseries.csv",
+        "cycles.csv",
+        "halfcycles.csv",
+        "state.bin",
+        "prepared.bin",
+        "preset.toml",
+    ] {
+        files.push((name.to_string(), std::fs::read(dir.join(name)).unwrap()));
+    }
+    let mut summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    summary.as_object_mut().unwrap().remove("run");
+    files.push(("summary.json (without run)".into(), summary.to_string().into_bytes()));
+    files
+}
+
+#[test]
+fn quick_run_writes_every_file_with_real_values() {
+    let dir = scratch("quick");
+    let out = dir.join("run");
+    let cache = dir.join("cache");
+    run_ok(&[
+        "run",
+        "quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = ts.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "step,time,strain,accumulated_strain,shear_rate,packing_fraction,contact_number,\
+         contact_number_nonrattler,nematic_order,mean_angle_deg,sigma_xx,sigma_xy,sigma_yy,wall_gap"
+    );
+    // Two periods of 60 samples, sharing the boundary sample: 121 rows.
+    assert_eq!(lines.count(), 121);
+    assert!(!ts.contains("NaN") && !ts.contains("inf"));
+    let cycles = std::fs::read_to_string(out.join("cycles.csv")).unwrap();
+    assert!(cycles.starts_with(
+        "cycle,accumulated_strain,viscous_number,mu_prime,mu_double_prime,mu_abs,eta_prime,\
+         eta_double_prime,eta_abs,packing_fraction,contact_number,nematic_order\n"
+    ));
+    assert_eq!(cycles.lines().count(), 3);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    let steady = &summary["steady"];
+    // The drive hits its target J' = 0.1: γ̇0 = (4/π) J'.
+    let j = steady["viscous_number"].as_f64().unwrap();
+    assert!((j - 0.1).abs() < 1e-3, "J' = {j}");
+    for key in
+        ["stress_ratio", "packing_fraction", "contact_number", "nematic_order", "mean_angle_deg"]
+    {
+        assert!(steady[key].is_number(), "steady.{key} missing: {steady}");
+        assert!(steady.get(format!("{key}_stderr")).is_some(), "steady.{key}_stderr missing");
+    }
+    let phi = steady["packing_fraction"].as_f64().unwrap();
+    assert!((0.6..0.95).contains(&phi), "φ = {phi}");
+    for key in ["mean_angle_deg", "nematic_order", "packing_fraction", "contact_number"] {
+        assert!(summary["relaxation"][key]["resolved"].is_boolean(), "relaxation.{key}");
+    }
+    let run = &summary["run"];
+    assert!(run["steps"].as_u64().unwrap() > 1000);
+    assert!(run["particle_steps_per_sec"].as_f64().unwrap() > 0.0);
+    assert_eq!(summary["preset"]["name"], "quick");
+    // The final state loads as a preparation.
+    let loaded = arrest::io::state_file::load(&out.join("state.bin")).unwrap();
+    assert_eq!(loaded.state.counts[0], 60);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn results_are_byte_identical_for_one_and_two_threads() {
+    let dir = scratch("threads");
+    let cache = dir.join("cache");
+    let mut results = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.join(format!("t{threads}"));
+        run_ok(&[
+            "run",
+            "quick",
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--cache",
+            cache.to_str().unwrap(),
+            "--quiet",
+        ]);
+        results.push(data_files(&out));
+    }
+    for ((name, a), (_, b)) in results[0].iter().zip(&results[1]) {
+        assert!(a == b, "{name} differs between 1 and 2 threads");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_run_killed_with_sigkill_resumes_to_identical_files() {
+    let dir = scratch("resume");
+    let cache = dir.join("cache");
+    let sets = ["--set", "run.strain=4.0", "--set", "run.checkpoint_secs=0.3"];
+    // The reference, uninterrupted.
+    let reference = dir.join("reference");
+    let mut args = vec![
+        "run",
+        "quick",
+        "--out",
+        reference.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend(sets);
+    run_ok(&args);
+    // The same, killed part-way.
+    let killed = dir.join("killed");
+    let mut args = vec![
+        "run",
+        "quick",
+        "--out",
+        killed.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend(sets);
+    let mut child = arrest().args(&args).spawn().unwrap();
+    let start = Instant::now();
+    // Wait until the run has written some rows past a checkpoint, then kill it.
+    loop {
+        std::thread::sleep(Duration::from_millis(100));
+        let rows = std::fs::read_to_string(killed.join("timeseries.csv"))
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if rows > 250 || start.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let partial = std::fs::read_to_string(killed.join("timeseries.csv")).unwrap().lines().count();
+    assert!(partial > 100 && partial < 601, "killed mid-run ({partial} lines)");
+    assert!(!killed.join("summary.json").exists());
+    run_ok(&["run", "--resume", killed.to_str().unwrap(), "--quiet"]);
+    for ((name, a), (_, b)) in data_files(&reference).iter().zip(&data_files(&killed)) {
+        assert!(a == b, "{name} differs after resume");
+    }
+    // A finished run cannot be started over in the same directory.
+    let again = arrest()
+        .args(["run", "quick", "--out", killed.to_str().unwrap(), "--quiet"])
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("already holds a run"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_presets_are_rejected_with_exit_code_2_and_no_output() {
+    let presets = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/presets");
+    let dir = scratch("bad");
+    let cases: &[(&str, &[&str])] = &[
+        ("bad-unknown-key.toml", &["frictoin", "line 4"]),
+        ("bad-wrong-type.toml", &["count", "line 3"]),
+        ("bad-negative-friction.toml", &["particles.friction", "-0.4", "μp ≥ 0"]),
+        ("bad-aspect-ratio.toml", &["particles.aspect_ratio", "0.5", "1 ≤ α ≤ 10"]),
+        ("bad-dt.toml", &["integrator.dt", "δt/t0 > 0"]),
+        ("bad-count.toml", &["particles.count", "≥ 1"]),
+        ("bad-syntax.toml", &["line 2"]),
+        ("bad-drive-kind.toml", &["wobble", "line 3"]),
+        ("bad-load-without-path.toml", &["preparation.path"]),
+    ];
+    for (file, needles) in cases {
+        let out_dir = dir.join(file);
+        let path = format!("{presets}/{file}");
+        let out = arrest()
+            .args(["run", &path, "--out", out_dir.to_str().unwrap(), "--quiet"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{file}: {stderr}");
+        for n in *needles {
+            assert!(stderr.contains(n), "{file}: message lacks `{n}`: {stderr}");
+        }
+        assert!(!stderr.contains("panicked"), "{file}: {stderr}");
+        assert!(!out_dir.exists(), "{file}: an output directory was created");
+    }
+    // A missing preset, a bad override, and a bad thread count.
+    let out = arrest().args(["run", "no-such-preset", "--quiet"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("arrest presets"));
+    let out = arrest()
+        .args(["run", "quick", "--set", "particles.friction=-1", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("particles.friction"));
+    let out = arrest().args(["run", "quick", "--set", "nonsense", "--quiet"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = arrest().args(["run", "quick", "--threads", "0", "--quiet"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn presets_are_listed() {
+    let out = run_ok(&["presets"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in [
+        "quick",
+        "fig1-frictional-presheared",
+        "fig1-frictionless-random",
+        "steady-frictional-J0.01",
+    ] {
+        assert!(text.contains(name), "{name} not listed");
+    }
+    let out = run_ok(&["presets", "--show", "quick"]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("name = \"quick\""));
+}
