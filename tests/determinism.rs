@@ -13,8 +13,7 @@ fn bits(s: &SystemState) -> Vec<u64> {
         v.extend([p.x, p.y, p.theta, p.cos, p.sin].map(f64::to_bits));
     }
     for w in &s.warm {
-        v.extend([w.lambda, w.ux, w.uy].map(f64::to_bits));
-        v.push(w.in_contact as u64);
+        v.extend(w.to_words().map(f64::to_bits));
     }
     v.extend(s.springs.iter().map(|x| x.to_bits()));
     let w = s.walls.unwrap();

@@ -44,6 +44,9 @@ pub struct BenchArgs {
     /// Seed of the packing.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Verlet-list skin (d̄) during the timed run (default: the model's).
+    #[arg(long)]
+    pub skin: Option<f64>,
     /// Where prepared packings are cached.
     #[arg(long, default_value = ".arrest-cache")]
     pub cache: PathBuf,
@@ -115,6 +118,8 @@ fn run_case(
     threads: usize,
 ) -> Result<serde_json::Value> {
     let mut system = packing(args, n, alpha, mu)?;
+    let skin = args.skin.unwrap_or(ModelParams::default().skin);
+    system.set_params(ModelParams { skin, ..system.params().clone() })?;
     system.set_drive(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 })?;
     let steps = args.steps;
     with_threads(Some(threads), || -> Result<serde_json::Value> {
@@ -142,6 +147,7 @@ fn run_case(
             "pairs": system.pair_count(),
             "wall_particles": system.n_total() - n,
             "integrator": "heun",
+            "skin": skin,
             "profile": {
                 "pair_secs": c.pair_secs,
                 "particle_secs": c.particle_secs,

@@ -64,9 +64,9 @@ pub struct PairContact {
 pub struct StageBuffers {
     /// Forces and torques.
     pub force: Vec<PairForce>,
-    /// Contact geometry (valid where `warm[k].in_contact`).
+    /// Contact geometry (valid where `warm[k].in_contact()`).
     pub contact: Vec<PairContact>,
-    /// Warm starts for the next evaluation; `in_contact` is the contact flag of this one.
+    /// Warm starts for the next evaluation; `in_contact()` is the contact flag of this one.
     pub warm: Vec<PairWarmStart>,
 }
 
@@ -132,7 +132,7 @@ pub struct Discs;
 pub struct Ellipses;
 
 impl Shape for Discs {
-    #[inline]
+    #[inline(always)]
     fn contact(
         bi: &Ellipse,
         bj: &Ellipse,
@@ -141,12 +141,12 @@ impl Shape for Discs {
         _warm: PairWarmStart,
     ) -> (PairWarmStart, Option<ContactGeometry>) {
         let g = contact_discs(bi.a, bj.a, rx, ry);
-        (PairWarmStart { in_contact: g.is_some(), ..PairWarmStart::COLD }, g)
+        (if g.is_some() { PairWarmStart::contact(0.0, 0.0) } else { PairWarmStart::COLD }, g)
     }
 }
 
 impl Shape for Ellipses {
-    #[inline]
+    #[inline(always)]
     fn contact(
         bi: &Ellipse,
         bj: &Ellipse,
@@ -219,7 +219,7 @@ impl PairPass<'_> {
             if rx * rx + ry * ry >= reach * reach {
                 // Bounding circles apart.
                 force[off] = PairForce::default();
-                warm_out[off] = PairWarmStart { in_contact: false, ..warm_in };
+                warm_out[off] = warm_in.opened();
                 continue;
             }
             let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);
@@ -247,7 +247,7 @@ impl PairPass<'_> {
                     SpringInput::None => 0.0,
                     SpringInput::State(xi) => xi[k],
                     SpringInput::Predicted { stage0, velocity, dt } => {
-                        if stage0.warm[k].in_contact {
+                        if stage0.warm[k].in_contact() {
                             let c0 = &stage0.contact[k];
                             c0.spring + dt * slip_rate(c0, &velocity[i], &velocity[j])
                         } else {
@@ -267,9 +267,10 @@ impl PairPass<'_> {
             let torque_j = (g.cy - ry) * fx - (g.cx - rx) * fy;
             force[off] = PairForce { fx, fy, torque_i, torque_j };
             contact[off] = c;
-            let ratio = g.overlap / (bi.b + bj.b);
-            if ratio > report.max_overlap_ratio {
-                report.max_overlap_ratio = ratio;
+            // Largest δn/(b_i + b_j), dividing only when it grows.
+            let scale = bi.b + bj.b;
+            if g.overlap > report.max_overlap_ratio * scale {
+                report.max_overlap_ratio = g.overlap / scale;
             }
             if !(fx.is_finite() && fy.is_finite() && torque_i.is_finite() && torque_j.is_finite()) {
                 report.nonfinite = true;
@@ -296,7 +297,7 @@ pub fn commit_springs(
             let k = base + off;
             let i = pairs.i[k] as usize;
             let j = pairs.j[k] as usize;
-            let (xi0, vt0) = if stage0.warm[k].in_contact {
+            let (xi0, vt0) = if stage0.warm[k].in_contact() {
                 let c = &stage0.contact[k];
                 (c.spring, slip_rate(c, &velocity0[i], &velocity0[j]))
             } else {
@@ -305,7 +306,7 @@ pub fn commit_springs(
             *xi = match stage1 {
                 None => xi0 + dt * vt0,
                 Some((s1, v1)) => {
-                    let vt1 = if s1.warm[k].in_contact {
+                    let vt1 = if s1.warm[k].in_contact() {
                         slip_rate(&s1.contact[k], &v1[i], &v1[j])
                     } else {
                         0.0

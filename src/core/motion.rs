@@ -53,12 +53,24 @@ pub struct Mobility {
     pub minor: f64,
     /// Chwang–Wu coefficients (c_Ma, c_Mb, c_Mr).
     pub drag: ChwangWu,
+    /// 1/c_Mr.
+    pub inv_c_mr: f64,
 }
 
 impl Mobility {
     /// From the derived parameters.
     pub fn new(d: &Derived) -> Self {
-        Mobility { major: d.mobility_major, minor: d.mobility_minor, drag: d.drag }
+        Mobility {
+            major: d.mobility_major,
+            minor: d.mobility_minor,
+            drag: d.drag,
+            inv_c_mr: 1.0 / d.drag.c_mr,
+        }
+    }
+
+    /// Rotational mobility 1/(4π η_f a b c_Mr) of a particle with semi-axes a, b.
+    pub fn rotational(&self, a: f64, b: f64) -> f64 {
+        1.0 / (4.0 * PI * FLUID_VISCOSITY * a * b * self.drag.c_mr)
     }
 }
 
@@ -98,8 +110,8 @@ pub struct ParticlePass<'a> {
     pub external: Option<&'a [Dof]>,
     /// Major semi-axes.
     pub a: &'a [f64],
-    /// Minor semi-axes.
-    pub b: &'a [f64],
+    /// Rotational mobility of each particle, 1/(4π η_f a b c_Mr).
+    pub rotational_mobility: &'a [f64],
     /// Positions at the last rebuild (skin criterion).
     pub ref_pos: &'a [(f64, f64)],
     /// Fluid shear rate γ̇ at this stage.
@@ -146,9 +158,9 @@ impl ParticlePass<'_> {
             let ef = c * f.x + s * f.y;
             let ux = self.shear_rate * (q.y - self.y_mid) + m.minor * f.x + dm * ef * c;
             let uy = m.minor * f.y + dm * ef * s;
-            let coupling = m.drag.c_ma * c * c + m.drag.c_mb * s * s;
-            let rotational_drag = 4.0 * PI * FLUID_VISCOSITY * self.a[p] * self.b[p];
-            let omega = (coupling * vorticity + f.theta / rotational_drag) / m.drag.c_mr;
+            // ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)]/c_Mr.
+            let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
+            let omega = coupling * vorticity + f.theta * self.rotational_mobility[p];
             let v = Dof { x: ux, y: uy, theta: omega };
             vel[off] = v;
             if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {
@@ -172,7 +184,7 @@ impl ParticlePass<'_> {
                 Advance::Euler => advance(&q, &v, dt),
             };
             pose[off] = next;
-            bodies[off] = body_of(&next, self.a[p], self.b[p]);
+            bodies[off] = body_of(&next, self.a[p], bodies[off].b);
             if matches!(self.advance, Advance::Corrector | Advance::Euler) {
                 let (rx, ry) = self.ref_pos[p];
                 let d2 = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);

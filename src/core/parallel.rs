@@ -8,8 +8,10 @@
 
 use rayon::prelude::*;
 
-fn serial() -> bool {
-    rayon::current_num_threads() == 1
+/// Run serially when there is one thread, or fewer than four chunks of work (small systems:
+/// waking the pool would cost more than the work).
+fn serial(len: usize, chunk: usize) -> bool {
+    rayon::current_num_threads() == 1 || len < 4 * chunk
 }
 
 /// Process `data` in chunks of `chunk` items; `f(base, chunk)` gets the index of the chunk's first
@@ -21,7 +23,7 @@ where
     F: Fn(usize, &mut [T]) -> R + Sync,
     G: Fn(R, R) -> R + Sync,
 {
-    if serial() {
+    if serial(data.len(), chunk) {
         data.chunks_mut(chunk).enumerate().map(|(c, d)| f(c * chunk, d)).reduce(&reduce)
     } else {
         data.par_chunks_mut(chunk).enumerate().map(|(c, d)| f(c * chunk, d)).reduce_with(&reduce)
@@ -46,7 +48,7 @@ where
     G: Fn(R, R) -> R + Sync,
 {
     debug_assert!(a.len() == b.len() && b.len() == c.len());
-    if serial() {
+    if serial(a.len(), chunk) {
         a.chunks_mut(chunk)
             .zip(b.chunks_mut(chunk))
             .zip(c.chunks_mut(chunk))
@@ -84,7 +86,7 @@ where
     G: Fn(R, R) -> R + Sync,
 {
     debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
-    if serial() {
+    if serial(a.len(), chunk) {
         a.chunks_mut(chunk)
             .zip(b.chunks_mut(chunk))
             .zip(c.chunks_mut(chunk))

@@ -212,6 +212,7 @@ pub struct System {
     a: Vec<f64>,
     b: Vec<f64>,
     group: Vec<Group>,
+    rotational_mobility: Vec<f64>,
     wall_base_x: Vec<f64>,
     wall_image: Vec<f64>,
     walls: Option<WallState>,
@@ -369,6 +370,8 @@ impl System {
         }
         let nw = wall_base_x.len();
         let derived = Derived::new(&params);
+        let mobility = Mobility::new(&derived);
+        let rotational_mobility = (0..total).map(|k| mobility.rotational(a[k], b[k])).collect();
         let mut system = System {
             params,
             derived,
@@ -380,6 +383,7 @@ impl System {
             a,
             b,
             group,
+            rotational_mobility,
             wall_base_x,
             wall_image: vec![0.0; nw],
             walls: wall_state,
@@ -650,7 +654,7 @@ impl System {
     pub fn contacts(&mut self) -> impl Iterator<Item = ContactView> + '_ {
         self.ensure_evaluated();
         let (pairs, pose, stage) = (&self.pairs, &self.pose, &self.stage[0]);
-        (0..pairs.len()).filter(|&k| stage.warm[k].in_contact).map(move |k| {
+        (0..pairs.len()).filter(|&k| stage.warm[k].in_contact()).map(move |k| {
             let i = pairs.i[k] as usize;
             let j = pairs.j[k] as usize;
             let (c, f) = (&stage.contact[k], &stage.force[k]);
@@ -714,7 +718,9 @@ impl System {
                 };
                 r.max_displacement2 = r.max_displacement2.max(self.advance_walls(Advance::Euler));
                 self.commit_springs(Integrator::Euler);
-                self.warm.copy_from_slice(&self.stage[0].warm);
+                // The stage's warm starts become the state's (the old ones are overwritten at
+                // the next evaluation).
+                std::mem::swap(&mut self.warm, &mut self.stage[0].warm);
                 r
             }
             Integrator::Heun => {
@@ -730,7 +736,7 @@ impl System {
                 r.max_displacement2 = r.max_displacement2.max(wall_d2);
                 r.nonfinite |= r0.nonfinite;
                 self.commit_springs(Integrator::Heun);
-                self.warm.copy_from_slice(&self.stage[1].warm);
+                std::mem::swap(&mut self.warm, &mut self.stage[1].warm);
                 r
             }
         };
@@ -823,7 +829,7 @@ impl System {
             pairs: &self.pairs,
             external: self.external_force.as_deref(),
             a: &self.a,
-            b: &self.b,
+            rotational_mobility: &self.rotational_mobility,
             ref_pos: &self.ref_pos,
             shear_rate: rate,
             y_mid,
@@ -1059,13 +1065,17 @@ impl System {
         }
         build_incidence(total, &mut pairs);
         let bodies = (0..total).map(|p| body_of(&state.pose[p], state.a[p], state.b[p])).collect();
+        let derived = Derived::new(&state.params);
+        let mobility = Mobility::new(&derived);
+        let rotational_mobility =
+            (0..total).map(|k| mobility.rotational(state.a[k], state.b[k])).collect();
         // The displacement since the last rebuild decides the next rebuild.
         let mut d2 = 0.0_f64;
         for (p, r) in state.pose.iter().zip(state.ref_pos.iter()) {
             d2 = d2.max((p.x - r.0).powi(2) + (p.y - r.1).powi(2));
         }
         Ok(System {
-            derived: Derived::new(&state.params),
+            derived,
             params: state.params,
             lx: state.lx,
             n_mobile,
@@ -1075,6 +1085,7 @@ impl System {
             a: state.a,
             b: state.b,
             group,
+            rotational_mobility,
             wall_base_x: state.wall_base_x,
             wall_image: state.wall_image,
             walls: state.walls,

@@ -14,7 +14,7 @@
 //! | 8·W, 8·W | wall particles' base x and image shift (W = N_bottom + N_top) |
 //! | 16·T | (x, y) at the last pair-list rebuild |
 //! | 16·P | pairs: (i: u32, j: u32, shift: f64) |
-//! | 25·P | warm starts: (λ, u_x, u_y: f64, in_contact: u8) |
+//! | 16·P | warm starts: two f64 words (in contact: the normal; apart: λ and NaN) |
 //! | 8·P | tangential springs ξ (only if `frictional`) |
 //! | 8 | FNV-1a 64 hash of all preceding bytes |
 //!
@@ -113,8 +113,7 @@ pub fn encode(file: &StateFile) -> Result<Vec<u8>> {
         out.extend_from_slice(&shift.to_le_bytes());
     }
     for w in &s.warm {
-        put_f64s(&mut out, [w.lambda, w.ux, w.uy]);
-        out.push(w.in_contact as u8);
+        put_f64s(&mut out, w.to_words());
     }
     if header.frictional {
         ensure!(s.springs.len() == s.pairs.len(), "frictional state without one spring per pair");
@@ -192,11 +191,9 @@ pub fn decode(bytes: &[u8]) -> Result<StateFile> {
     }
     let mut warm = Vec::with_capacity(np);
     for _ in 0..np {
-        let lambda = r.f64()?;
-        let ux = r.f64()?;
-        let uy = r.f64()?;
-        let in_contact = r.take(1)?[0] != 0;
-        warm.push(PairWarmStart { lambda, ux, uy, in_contact });
+        let a = r.f64()?;
+        let b = r.f64()?;
+        warm.push(PairWarmStart::from_words([a, b]));
     }
     let springs = if header.frictional { r.f64s(np)? } else { Vec::new() };
     ensure!(r.at == body.len(), "state file has {} unexpected trailing bytes", body.len() - r.at);

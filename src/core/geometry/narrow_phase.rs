@@ -6,7 +6,7 @@
 //! +k_n δn n); the contact point is returned relative to the centre of i (its lever arm).
 //!
 //! Method, for ellipses:
-//! 1. Cheap separating-axis rejections (the centre line, then the two minor axes).
+//! 1. A cheap separating-axis rejection on the centre line.
 //! 2. Perram–Wertheim detection: maximise F(λ) = λ(1−λ) rᵀ[(1−λ)M_i + λM_j]⁻¹ r over λ ∈ [0,1]
 //!    by safeguarded Newton on ln F (concave), warm-started from the pair's last λ. Any λ with
 //!    F(λ) ≥ 1 proves separation, so most non-touching pairs stop after one evaluation; the pair
@@ -40,23 +40,64 @@ pub const NORMAL_MAX_ITERATIONS: u32 = 60;
 /// first guess cannot jump to another branch.
 pub const NORMAL_MAX_STEP: f64 = 0.25;
 
-/// What a pair remembers between evaluations to warm-start the solver.
+/// What a pair remembers between evaluations to warm-start the solver, packed in 16 bytes:
+/// in contact, the last normal u = (u_x, u_y) from i toward j; not in contact, the last
+/// Perram–Wertheim λ (or NaN) and a NaN marker.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairWarmStart {
-    /// The last Perram–Wertheim λ, or NaN when none has been computed.
-    pub lambda: f64,
-    /// x of the last contact's unit normal u from i toward j (u = −n); valid if `in_contact`.
-    pub ux: f64,
-    /// y of the same.
-    pub uy: f64,
-    /// Whether the pair was in contact at the last evaluation.
-    pub in_contact: bool,
+    a: f64,
+    b: f64,
 }
 
 impl PairWarmStart {
     /// A pair with no history.
-    pub const COLD: PairWarmStart =
-        PairWarmStart { lambda: f64::NAN, ux: 0.0, uy: 0.0, in_contact: false };
+    pub const COLD: PairWarmStart = PairWarmStart { a: f64::NAN, b: f64::NAN };
+
+    /// In contact with unit normal u (from i toward j).
+    #[inline]
+    pub fn contact(ux: f64, uy: f64) -> Self {
+        PairWarmStart { a: ux, b: uy }
+    }
+
+    /// Not in contact, with the last Perram–Wertheim λ (NaN if none).
+    #[inline]
+    pub fn apart(lambda: f64) -> Self {
+        PairWarmStart { a: lambda, b: f64::NAN }
+    }
+
+    /// Whether the pair was in contact at the last evaluation.
+    #[inline]
+    pub fn in_contact(&self) -> bool {
+        !self.b.is_nan()
+    }
+
+    /// The last normal (meaningful when in contact).
+    #[inline]
+    pub fn normal(&self) -> (f64, f64) {
+        (self.a, self.b)
+    }
+
+    /// The last λ (NaN when in contact or never computed).
+    #[inline]
+    pub fn lambda(&self) -> f64 {
+        if self.in_contact() { f64::NAN } else { self.a }
+    }
+
+    /// The same pair, now apart (keeps λ if it had one).
+    #[inline]
+    pub fn opened(&self) -> Self {
+        PairWarmStart::apart(self.lambda())
+    }
+
+    /// The two stored words (for state files).
+    pub fn to_words(&self) -> [f64; 2] {
+        [self.a, self.b]
+    }
+
+    /// From the two stored words.
+    pub fn from_words(w: [f64; 2]) -> Self {
+        PairWarmStart { a: w[0], b: w[1] }
+    }
 }
 
 impl Default for PairWarmStart {
@@ -173,6 +214,7 @@ pub struct CommonNormal {
 }
 
 /// Minimise f(u) = h_i(u) + h_j(u) − u·r over unit vectors u, starting from (ux, uy).
+#[inline(always)]
 pub fn common_normal(
     ei: &Ellipse,
     ej: &Ellipse,
@@ -196,19 +238,26 @@ pub fn common_normal(
         let pj = -uy * mjx + ux * mjy;
         let hi = qi.sqrt();
         let hj = qj.sqrt();
+        // Reciprocals once: everything below multiplies.
+        let inv_hi = 1.0 / hi;
+        let inv_hj = 1.0 / hj;
+        let inv_qi = inv_hi * inv_hi;
+        let inv_qj = inv_hj * inv_hj;
         let ur = ux * rx + uy * ry;
         let upr = -uy * rx + ux * ry;
         // f' and f'' with respect to the normal's angle.
-        let d1 = pi / hi + pj / hj - upr;
-        let d2 = (tr_i - 2.0 * qi) / hi - pi * pi / (hi * qi) + (tr_j - 2.0 * qj) / hj
-            - pj * pj / (hj * qj)
+        let gi = pi * inv_hi;
+        let gj = pj * inv_hj;
+        let d1 = gi + gj - upr;
+        let d2 = (tr_i - 2.0 * qi - pi * gi * inv_hi) * inv_hi
+            + (tr_j - 2.0 * qj - pj * gj * inv_hj) * inv_hj
             + ur;
-        let newton = d2 > 0.0 && (d1 / d2).abs() < NORMAL_MAX_STEP;
+        let newton = d2 > 0.0 && d1.abs() < NORMAL_MAX_STEP * d2;
         let step = if newton { -d1 / d2 } else { -d1.signum() * NORMAL_MAX_STEP };
         let depth = hi + hj - ur;
         // Contact point (p_i + p_j)/2 relative to r_i: p_i − r_i = M_i u/h_i, p_j − r_i = r − M_j u/h_j.
-        let cx = 0.5 * (mix / hi + rx - mjx / hj);
-        let cy = 0.5 * (miy / hi + ry - mjy / hj);
+        let cx = 0.5 * (mix * inv_hi + rx - mjx * inv_hj);
+        let cy = 0.5 * (miy * inv_hi + ry - mjy * inv_hj);
         if newton && step.abs() < NORMAL_ANGLE_TOLERANCE {
             // Converged: apply the last Newton step to second order in the angle instead of
             // evaluating again. f(φ+s) = f + f's + f''s²/2, and the support points move with
@@ -216,10 +265,10 @@ pub fn common_normal(
             let depth = depth + 0.5 * d1 * step;
             let (mpix, mpiy) = ei.mul(-uy, ux);
             let (mpjx, mpjy) = ej.mul(-uy, ux);
-            let gi = pi / (hi * qi);
-            let gj = pj / (hj * qj);
-            let dcx = 0.5 * ((mpix / hi - mix * gi) - (mpjx / hj - mjx * gj));
-            let dcy = 0.5 * ((mpiy / hi - miy * gi) - (mpjy / hj - mjy * gj));
+            let si = pi * inv_qi * inv_hi;
+            let sj = pj * inv_qj * inv_hj;
+            let dcx = 0.5 * ((mpix * inv_hi - mix * si) - (mpjx * inv_hj - mjx * sj));
+            let dcy = 0.5 * ((mpiy * inv_hi - miy * si) - (mpjy * inv_hj - mjy * sj));
             let (ux, uy) = rotate_unit(ux, uy, step);
             return CommonNormal {
                 depth,
@@ -241,10 +290,13 @@ pub fn common_normal(
 /// Rotate the unit vector (ux, uy) by `angle`, renormalising to stop drift over many steps.
 #[inline]
 pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
+    const SIXTH: f64 = 1.0 / 6.0;
+    const TWENTIETH: f64 = 1.0 / 20.0;
+    const TWELFTH: f64 = 1.0 / 12.0;
     let (s, c) = if angle.abs() < 1e-3 {
         // Taylor to the order where the remainder is below rounding (|angle|⁶/720 < 2e-21).
         let a2 = angle * angle;
-        (angle * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0)), 1.0 - 0.5 * a2 * (1.0 - a2 / 12.0))
+        (angle * (1.0 - a2 * SIXTH * (1.0 - a2 * TWENTIETH)), 1.0 - 0.5 * a2 * (1.0 - a2 * TWELFTH))
     } else {
         angle.sin_cos()
     };
@@ -258,6 +310,7 @@ pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
 /// Contact of two ellipses with r = r_j − r_i (through the periodic image). Returns the updated
 /// warm start and the contact geometry if they overlap. The caller has already checked that the
 /// bounding circles (radii a_i, a_j) overlap.
+#[inline(always)]
 pub fn contact_ellipses(
     ei: &Ellipse,
     ej: &Ellipse,
@@ -265,28 +318,20 @@ pub fn contact_ellipses(
     ry: f64,
     warm: PairWarmStart,
 ) -> (PairWarmStart, Option<ContactGeometry>) {
-    let (ux0, uy0, lambda) = if warm.in_contact {
-        (warm.ux, warm.uy, warm.lambda)
+    let (ux0, uy0) = if warm.in_contact() {
+        warm.normal()
     } else {
-        // Separating-axis tests on the centre line and on both minor axes.
+        // Separating-axis test on the centre line: h_i(r̂) + h_j(r̂) ≤ |r| means apart.
         let r2 = rx * rx + ry * ry;
         let si = ei.quad(rx, ry).sqrt();
         let sj = ej.quad(rx, ry).sqrt();
         if si + sj <= r2 {
-            return (PairWarmStart { in_contact: false, ..warm }, None);
+            return (warm, None);
         }
-        let (nix, niy) = (-ei.sin, ei.cos);
-        if (nix * rx + niy * ry).abs() >= ei.b + ej.support(nix, niy) {
-            return (PairWarmStart { in_contact: false, ..warm }, None);
-        }
-        let (njx, njy) = (-ej.sin, ej.cos);
-        if (njx * rx + njy * ry).abs() >= ej.b + ei.support(njx, njy) {
-            return (PairWarmStart { in_contact: false, ..warm }, None);
-        }
-        let lambda0 = if warm.lambda.is_nan() { si / (si + sj) } else { warm.lambda };
+        let lambda0 = if warm.lambda().is_nan() { si / (si + sj) } else { warm.lambda() };
         let pw = perram_wertheim(ei, ej, rx, ry, lambda0);
         if !pw.overlap {
-            return (PairWarmStart { lambda: pw.lambda, ..PairWarmStart::COLD }, None);
+            return (PairWarmStart::apart(pw.lambda), None);
         }
         // First normal from the PW maximiser: u ∝ adj[(1−λ)M_i + λM_j] r.
         let l = pw.lambda;
@@ -305,16 +350,16 @@ pub fn contact_ellipses(
             gx = -ei.sin;
             gy = ei.cos;
         }
-        (gx, gy, l)
+        (gx, gy)
     };
     let cn = common_normal(ei, ej, rx, ry, ux0, uy0);
     if cn.depth > 0.0 {
-        let warm = PairWarmStart { lambda, ux: cn.ux, uy: cn.uy, in_contact: true };
+        let warm = PairWarmStart::contact(cn.ux, cn.uy);
         let geometry =
             ContactGeometry { overlap: cn.depth, nx: -cn.ux, ny: -cn.uy, cx: cn.cx, cy: cn.cy };
         (warm, Some(geometry))
     } else {
-        (PairWarmStart { lambda, ..PairWarmStart::COLD }, None)
+        (PairWarmStart::COLD, None)
     }
 }
 
@@ -327,7 +372,12 @@ pub fn contact_discs(radius_i: f64, radius_j: f64, rx: f64, ry: f64) -> Option<C
         return None;
     }
     let d = r2.sqrt();
-    let (ux, uy) = if d > 0.0 { (rx / d, ry / d) } else { (0.0, 1.0) };
+    let (ux, uy) = if d > 0.0 {
+        let inv = 1.0 / d;
+        (rx * inv, ry * inv)
+    } else {
+        (0.0, 1.0)
+    };
     let overlap = reach - d;
     // Midpoint of the support points r_i + R_i u and r_j − R_j u.
     let lever = radius_i - 0.5 * overlap;
