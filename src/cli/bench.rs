@@ -35,9 +35,13 @@ pub struct BenchArgs {
     /// Thread counts.
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub threads: Vec<usize>,
-    /// Timed steps per case.
+    /// Timed steps per repetition.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
+    /// Timed repetitions per case (the machine is shared: the median is reported, with the
+    /// slowest and fastest).
+    #[arg(long, default_value_t = 5)]
+    pub repeat: usize,
     /// Contact stiffness k_n/P.
     #[arg(long, default_value_t = 3e4)]
     pub stiffness: f64,
@@ -122,13 +126,19 @@ fn run_case(
     system.set_params(ModelParams { skin, ..system.params().clone() })?;
     system.set_drive(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 })?;
     let steps = args.steps;
+    let repeat = args.repeat.max(1);
     with_threads(Some(threads), || -> Result<serde_json::Value> {
         system.run(WARM_UP_STEPS)?;
-        system.reset_counters();
-        let start = Instant::now();
-        system.run(steps)?;
-        let wall = start.elapsed().as_secs_f64();
-        let c = *system.counters();
+        let mut runs = Vec::with_capacity(repeat);
+        for _ in 0..repeat {
+            system.reset_counters();
+            let start = Instant::now();
+            system.run(steps)?;
+            runs.push((start.elapsed().as_secs_f64(), *system.counters(), system.pair_count()));
+        }
+        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (wall, c, pairs) = runs[runs.len() / 2];
+        let rate = |w: f64| n as f64 * steps as f64 / w;
         let stages = system.params().integrator.stages() as f64;
         let evaluations = steps as f64 * stages;
         let mean_contacts = c.contact_evaluations as f64 / evaluations;
@@ -140,11 +150,14 @@ fn run_case(
             "stiffness": args.stiffness,
             "threads": threads,
             "steps": steps,
+            "repeat": repeat,
             "wall_secs": wall,
-            "particle_steps_per_sec": n as f64 * steps as f64 / wall,
+            "particle_steps_per_sec": rate(wall),
+            "particle_steps_per_sec_min": rate(runs[runs.len() - 1].0),
+            "particle_steps_per_sec_max": rate(runs[0].0),
             "mean_contacts": mean_contacts,
             "contacts_per_particle": 2.0 * mean_contacts / n as f64,
-            "pairs": system.pair_count(),
+            "pairs": pairs,
             "wall_particles": system.n_total() - n,
             "integrator": "heun",
             "skin": skin,

@@ -20,9 +20,6 @@ use super::geometry::narrow_phase::{
 use super::parallel;
 use super::system::{Dof, PassReport};
 
-/// Chunk of pairs processed together (fixed, so results do not depend on the thread count).
-pub const PAIR_CHUNK: usize = 256;
-
 /// Contact force and torques of one pair at one evaluation (zero if not in contact): the part
 /// the force gather reads.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -184,11 +181,10 @@ impl PairPass<'_> {
     }
 
     fn run_as<S: Shape, const FRICTION: bool>(&self, out: &mut StageBuffers) -> PassReport {
-        parallel::map_reduce_chunks3(
+        parallel::map_reduce3(
             &mut out.force,
             &mut out.contact,
             &mut out.warm,
-            PAIR_CHUNK,
             |base, force, contact, warm| self.chunk::<S, FRICTION>(base, force, contact, warm),
             PassReport::merge,
         )
@@ -292,7 +288,7 @@ pub fn commit_springs(
     stage1: Option<(&StageBuffers, &[Dof])>,
     dt: f64,
 ) {
-    parallel::for_each_chunk(springs, PAIR_CHUNK, |base, springs| {
+    parallel::for_each(springs, |base, springs| {
         for (off, xi) in springs.iter_mut().enumerate() {
             let k = base + off;
             let i = pairs.i[k] as usize;

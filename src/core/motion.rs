@@ -19,9 +19,6 @@ use super::system::{Dof, PassReport, Pose};
 use super::units::FLUID_VISCOSITY;
 use std::f64::consts::PI;
 
-/// Particles processed together (fixed, so results do not depend on the thread count).
-pub const PARTICLE_CHUNK: usize = 128;
-
 /// Per-particle scratch of a step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Scratch {
@@ -126,6 +123,8 @@ pub struct ParticlePass<'a> {
     pub advance: Advance,
     /// First-stage velocities (for the corrector).
     pub vel0: &'a [Dof],
+    /// Discs (α = 1): isotropic, the direction need not be integrated.
+    pub discs: bool,
 }
 
 impl ParticlePass<'_> {
@@ -166,11 +165,12 @@ impl ParticlePass<'_> {
             if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {
                 report.nonfinite = true;
             }
+            let turn = !self.discs;
             let next = match self.advance {
                 Advance::None => continue,
                 Advance::Predictor => {
                     scratch[off].pose0 = q;
-                    advance(&q, &v, dt)
+                    advance(&q, &v, dt, turn)
                 }
                 Advance::Corrector => {
                     let v0 = self.vel0[p];
@@ -179,12 +179,18 @@ impl ParticlePass<'_> {
                         y: 0.5 * (v0.y + v.y),
                         theta: 0.5 * (v0.theta + v.theta),
                     };
-                    advance(&scratch[off].pose0, &mean, dt)
+                    advance(&scratch[off].pose0, &mean, dt, turn)
                 }
-                Advance::Euler => advance(&q, &v, dt),
+                Advance::Euler => advance(&q, &v, dt, turn),
             };
             pose[off] = next;
-            bodies[off] = body_of(&next, self.a[p], bodies[off].b);
+            if self.discs {
+                // A disc's shape matrix a²I does not turn.
+                bodies[off].x = next.x;
+                bodies[off].y = next.y;
+            } else {
+                bodies[off] = body_of(&next, self.a[p], bodies[off].b);
+            }
             if matches!(self.advance, Advance::Corrector | Advance::Euler) {
                 let (rx, ry) = self.ref_pos[p];
                 let d2 = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);
@@ -197,10 +203,11 @@ impl ParticlePass<'_> {
     }
 }
 
-/// Pose q moved by velocity v over dt: x += dt u, θ += dt ω, e turned by dt ω.
+/// Pose q moved by velocity v over dt: x += dt u, θ += dt ω, and e turned by dt ω (not for
+/// discs, whose direction is irrelevant; it is re-derived from θ at the next rebuild).
 #[inline]
-fn advance(q: &Pose, v: &Dof, dt: f64) -> Pose {
+fn advance(q: &Pose, v: &Dof, dt: f64, turn_direction: bool) -> Pose {
     let turn = dt * v.theta;
-    let (cos, sin) = rotate_unit(q.cos, q.sin, turn);
+    let (cos, sin) = if turn_direction { rotate_unit(q.cos, q.sin, turn) } else { (q.cos, q.sin) };
     Pose { x: q.x + dt * v.x, y: q.y + dt * v.y, theta: q.theta + turn, cos, sin }
 }

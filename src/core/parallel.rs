@@ -1,41 +1,109 @@
-//! Deterministic data parallelism: work is split into fixed-size chunks (independent of the
-//! thread count), each chunk is processed by the same code serially or on rayon's pool, and
-//! per-chunk reports are combined with order-independent reductions (max, or, integer sums).
-//! Results are therefore bit-identical for any number of threads.
+//! Deterministic data parallelism. Every pass computes each item (a pair, a particle) from
+//! inputs that do not depend on how the items are split, so the split can follow the hardware:
+//! the items are cut into one contiguous range per thread, each thread always takes the same
+//! range (`rayon::broadcast`), and per-range reports are combined with order-independent
+//! reductions (max, or, integer sums). Results are bit-identical for any number of threads.
 //!
-//! With one thread in the current pool the chunks run in a plain loop, avoiding rayon's
-//! scheduling overhead.
+//! Static ranges keep each thread on the same part of the (height-sorted) packing in every
+//! pass, so the forces a thread writes in the pair pass are mostly gathered by the same thread
+//! in the particle pass, from its own cache. With one thread, or too little work to be worth
+//! waking the pool, the whole range runs in place.
 
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-/// Run serially when there is one thread, or fewer than four chunks of work (small systems:
-/// waking the pool would cost more than the work).
-fn serial(len: usize, chunk: usize) -> bool {
-    rayon::current_num_threads() == 1 || len < 4 * chunk
+/// Default of [`min_items_per_thread`]: below this many items per thread a pass runs on the
+/// calling thread alone.
+pub const MIN_ITEMS_PER_THREAD: usize = 256;
+
+static MIN_ITEMS: AtomicUsize = AtomicUsize::new(MIN_ITEMS_PER_THREAD);
+
+/// The smallest share of a pass worth a thread.
+pub fn min_items_per_thread() -> usize {
+    MIN_ITEMS.load(Ordering::Relaxed)
 }
 
-/// Process `data` in chunks of `chunk` items; `f(base, chunk)` gets the index of the chunk's first
-/// item. The chunk reports are reduced with `reduce` (which must be associative and commutative).
-pub fn map_reduce_chunks<T, R, F, G>(data: &mut [T], chunk: usize, f: F, reduce: G) -> Option<R>
+/// Change the smallest share of a pass worth a thread (tests lower it to 1 to exercise the
+/// parallel split on small systems; results do not depend on it).
+pub fn set_min_items_per_thread(n: usize) {
+    MIN_ITEMS.store(n.max(1), Ordering::Relaxed);
+}
+
+/// A mutable slice shared across the threads of a broadcast, each of which takes a disjoint
+/// range of it.
+struct Shared<T>(*mut T, usize);
+
+// Safety: each thread gets a disjoint subrange (see `range`), so no element is aliased.
+unsafe impl<T: Send> Send for Shared<T> {}
+unsafe impl<T: Send> Sync for Shared<T> {}
+
+impl<T> Shared<T> {
+    fn new(s: &mut [T]) -> Self {
+        Shared(s.as_mut_ptr(), s.len())
+    }
+
+    /// The subslice [lo, hi).
+    ///
+    /// # Safety
+    /// Callers must hand out disjoint ranges only, while the original borrow is alive.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn range(&self, lo: usize, hi: usize) -> &mut [T] {
+        debug_assert!(lo <= hi && hi <= self.1);
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(lo), hi - lo) }
+    }
+}
+
+fn threads_for(len: usize) -> usize {
+    let threads = rayon::current_num_threads();
+    if threads <= 1 || len < 2 * MIN_ITEMS_PER_THREAD {
+        1
+    } else {
+        threads.min(len / MIN_ITEMS_PER_THREAD)
+    }
+}
+
+/// Run `body(t, lo, hi)` for each thread's range of `len` items and reduce the reports.
+fn split<R, F, G>(len: usize, body: F, reduce: G) -> Option<R>
+where
+    R: Send,
+    F: Fn(usize, usize) -> R + Sync,
+    G: Fn(R, R) -> R,
+{
+    let threads = threads_for(len);
+    if threads == 1 {
+        return (len > 0).then(|| body(0, len));
+    }
+    let results = rayon::broadcast(|ctx| {
+        let t = ctx.index();
+        if t < threads {
+            let (lo, hi) = (t * len / threads, (t + 1) * len / threads);
+            Some(body(lo, hi))
+        } else {
+            None
+        }
+    });
+    results.into_iter().flatten().reduce(reduce)
+}
+
+/// Process `data` by contiguous ranges; `f(base, range)` gets the index of the range's first item.
+/// Reports are reduced with `reduce` (associative and commutative).
+pub fn map_reduce<T, R, F, G>(data: &mut [T], f: F, reduce: G) -> Option<R>
 where
     T: Send,
     R: Send,
     F: Fn(usize, &mut [T]) -> R + Sync,
-    G: Fn(R, R) -> R + Sync,
+    G: Fn(R, R) -> R,
 {
-    if serial(data.len(), chunk) {
-        data.chunks_mut(chunk).enumerate().map(|(c, d)| f(c * chunk, d)).reduce(&reduce)
-    } else {
-        data.par_chunks_mut(chunk).enumerate().map(|(c, d)| f(c * chunk, d)).reduce_with(&reduce)
-    }
+    let len = data.len();
+    let a = Shared::new(data);
+    // Safety: `split` gives each call a disjoint [lo, hi).
+    split(len, |lo, hi| f(lo, unsafe { a.range(lo, hi) }), reduce)
 }
 
-/// The same over three slices of equal length, chunked alike.
-pub fn map_reduce_chunks3<A, B, C, R, F, G>(
+/// The same over three slices of equal length, split alike.
+pub fn map_reduce3<A, B, C, R, F, G>(
     a: &mut [A],
     b: &mut [B],
     c: &mut [C],
-    chunk: usize,
     f: F,
     reduce: G,
 ) -> Option<R>
@@ -45,34 +113,21 @@ where
     C: Send,
     R: Send,
     F: Fn(usize, &mut [A], &mut [B], &mut [C]) -> R + Sync,
-    G: Fn(R, R) -> R + Sync,
+    G: Fn(R, R) -> R,
 {
-    debug_assert!(a.len() == b.len() && b.len() == c.len());
-    if serial(a.len(), chunk) {
-        a.chunks_mut(chunk)
-            .zip(b.chunks_mut(chunk))
-            .zip(c.chunks_mut(chunk))
-            .enumerate()
-            .map(|(k, ((a, b), c))| f(k * chunk, a, b, c))
-            .reduce(&reduce)
-    } else {
-        a.par_chunks_mut(chunk)
-            .zip(b.par_chunks_mut(chunk))
-            .zip(c.par_chunks_mut(chunk))
-            .enumerate()
-            .map(|(k, ((a, b), c))| f(k * chunk, a, b, c))
-            .reduce_with(&reduce)
-    }
+    let len = a.len();
+    assert!(b.len() == len && c.len() == len, "slices of different lengths");
+    let (a, b, c) = (Shared::new(a), Shared::new(b), Shared::new(c));
+    // Safety: disjoint ranges of three distinct slices.
+    split(len, |lo, hi| unsafe { f(lo, a.range(lo, hi), b.range(lo, hi), c.range(lo, hi)) }, reduce)
 }
 
-/// The same over four slices of equal length, chunked alike.
-#[allow(clippy::too_many_arguments)]
-pub fn map_reduce_chunks4<A, B, C, D, R, F, G>(
+/// The same over four slices of equal length, split alike.
+pub fn map_reduce4<A, B, C, D, R, F, G>(
     a: &mut [A],
     b: &mut [B],
     c: &mut [C],
     d: &mut [D],
-    chunk: usize,
     f: F,
     reduce: G,
 ) -> Option<R>
@@ -83,33 +138,55 @@ where
     D: Send,
     R: Send,
     F: Fn(usize, &mut [A], &mut [B], &mut [C], &mut [D]) -> R + Sync,
-    G: Fn(R, R) -> R + Sync,
+    G: Fn(R, R) -> R,
 {
-    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
-    if serial(a.len(), chunk) {
-        a.chunks_mut(chunk)
-            .zip(b.chunks_mut(chunk))
-            .zip(c.chunks_mut(chunk))
-            .zip(d.chunks_mut(chunk))
-            .enumerate()
-            .map(|(k, (((a, b), c), d))| f(k * chunk, a, b, c, d))
-            .reduce(&reduce)
-    } else {
-        a.par_chunks_mut(chunk)
-            .zip(b.par_chunks_mut(chunk))
-            .zip(c.par_chunks_mut(chunk))
-            .zip(d.par_chunks_mut(chunk))
-            .enumerate()
-            .map(|(k, (((a, b), c), d))| f(k * chunk, a, b, c, d))
-            .reduce_with(&reduce)
-    }
+    let len = a.len();
+    assert!(b.len() == len && c.len() == len && d.len() == len, "slices of different lengths");
+    let (a, b, c, d) = (Shared::new(a), Shared::new(b), Shared::new(c), Shared::new(d));
+    // Safety: disjoint ranges of four distinct slices.
+    split(
+        len,
+        |lo, hi| unsafe {
+            f(lo, a.range(lo, hi), b.range(lo, hi), c.range(lo, hi), d.range(lo, hi))
+        },
+        reduce,
+    )
 }
 
-/// Process `data` in chunks, without a report.
-pub fn for_each_chunk<T, F>(data: &mut [T], chunk: usize, f: F)
+/// Process `data` by ranges, without a report.
+pub fn for_each<T, F>(data: &mut [T], f: F)
 where
     T: Send,
     F: Fn(usize, &mut [T]) + Sync,
 {
-    map_reduce_chunks(data, chunk, |base, d| f(base, d), |_, _| ());
+    map_reduce(data, |base, d| f(base, d), |_, _| ());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_cover_every_item_once_for_any_thread_count() {
+        for threads in [1, 2, 3, 4] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            for len in [0, 1, 255, 512, 1000, 4097] {
+                let mut v = vec![0u32; len];
+                let total = pool.install(|| {
+                    map_reduce(
+                        &mut v,
+                        |base, s| {
+                            for (k, x) in s.iter_mut().enumerate() {
+                                *x += (base + k) as u32 + 1;
+                            }
+                            s.len()
+                        },
+                        |a, b| a + b,
+                    )
+                });
+                assert_eq!(total.unwrap_or(0), len);
+                assert!(v.iter().enumerate().all(|(k, &x)| x == k as u32 + 1));
+            }
+        }
+    }
 }

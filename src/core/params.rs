@@ -62,7 +62,7 @@ impl Default for ModelParams {
             friction: 0.4,
             integrator: Integrator::Heun,
             dt_over_t0: 0.1,
-            skin: 0.25,
+            skin: 0.1,
             wall_drag_scale: 1.0,
         }
     }

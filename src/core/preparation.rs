@@ -323,6 +323,9 @@ pub fn random_layout(
             )));
         }
     }
+    // Index particles by height: the packing is sheared along x, so neighbours stay close in
+    // index for the whole run, which keeps each thread's pairs and particles in its own cache.
+    particles.sort_by(|p, q| p.y.total_cmp(&q.y).then(p.x.total_cmp(&q.x)));
     Ok((lx, particles, WallsSpec { bottom, top, gap }))
 }
 
@@ -593,5 +596,6 @@ pub fn replicate_x(system: &System, copies: usize) -> Result<System, CoreError> 
         }
     }
     let walls = system.wall_gap().map(|gap| WallsSpec { bottom, top, gap });
+    particles.sort_by(|p, q| p.y.total_cmp(&q.y).then(p.x.total_cmp(&q.x)));
     System::new(system.params().clone(), lx * copies as f64, &particles, walls, Drive::None)
 }

@@ -28,7 +28,7 @@ use super::error::CoreError;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::{CellList, Group, PairList, build_incidence};
 use super::geometry::narrow_phase::PairWarmStart;
-use super::motion::{self, Advance, Mobility, PARTICLE_CHUNK, ParticlePass, Scratch, body_of};
+use super::motion::{self, Advance, Mobility, ParticlePass, Scratch, body_of};
 use super::parallel;
 use super::params::{Derived, Integrator, ModelParams};
 use super::units::PRESSURE;
@@ -174,7 +174,7 @@ pub struct StepCounters {
     pub contact_evaluations: u64,
 }
 
-/// Reports of one pass, reduced over chunks with order-independent operations.
+/// Reports of one pass, reduced over thread ranges with order-independent operations.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PassReport {
     /// Contacts found.
@@ -837,13 +837,13 @@ impl System {
             dt: self.derived.dt,
             advance,
             vel0,
+            discs: self.params.aspect_ratio == 1.0,
         };
-        let report = parallel::map_reduce_chunks4(
+        let report = parallel::map_reduce4(
             &mut self.pose[..n],
             &mut self.scratch[..n],
             vel_out,
             &mut self.bodies[..n],
-            PARTICLE_CHUNK,
             |base, pose, scratch, vel, bodies| pass.run(base, pose, scratch, vel, bodies),
             PassReport::merge,
         )

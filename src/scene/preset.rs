@@ -107,7 +107,7 @@ pub struct IntegratorSection {
 
 impl Default for IntegratorSection {
     fn default() -> Self {
-        IntegratorSection { method: Integrator::Heun, dt: 0.1, skin: 0.25 }
+        IntegratorSection { method: Integrator::Heun, dt: 0.1, skin: 0.1 }
     }
 }
 
