@@ -4,4 +4,5 @@ pub mod core;
 pub mod headless;
 pub mod io;
 pub mod measure;
+pub mod render;
 pub mod scene;

@@ -59,7 +59,7 @@ fn steady_shear_stress_balances_the_wall_forces() {
     let every = (0.01 / (0.1 * s.derived().dt)).round() as u64;
     let mut k = 0u64;
     while s.accumulated_strain() < 20.0 {
-        if k % every == 0 {
+        if k.is_multiple_of(every) {
             let w = Window::new(&s, 3.0);
             let m = sample(&mut s, &w, MeasureSet::ALL);
             tau += m.stress.shear();

@@ -77,7 +77,7 @@ fn packing(args: &BenchArgs, n: usize, alpha: f64, mu: f64) -> Result<System> {
         stiffness: args.stiffness,
         ..ModelParams::default()
     };
-    if n > 2 * REPLICATED_BASE && n % REPLICATED_BASE == 0 {
+    if n > 2 * REPLICATED_BASE && n.is_multiple_of(REPLICATED_BASE) {
         let base = packing(args, REPLICATED_BASE, alpha, mu)?;
         return preparation::replicate_x(&base, n / REPLICATED_BASE)
             .context("replicating the packing");

@@ -4,6 +4,8 @@
 
 pub mod bench;
 pub mod run;
+#[cfg(feature = "render")]
+pub mod snapshot;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +28,9 @@ pub enum Command {
     Presets(run::PresetsArgs),
     /// Time oscillatory shear of a dense packing and print one JSON object per case.
     Bench(bench::BenchArgs),
+    /// Render a saved state to a PNG.
+    #[cfg(feature = "render")]
+    Snapshot(snapshot::SnapshotArgs),
 }
 
 /// A user input error: reported with exit code 2.
@@ -46,6 +51,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(args) => run::run(args),
         Command::Presets(args) => presets_cmd(args),
         Command::Bench(args) => bench::run(args),
+        #[cfg(feature = "render")]
+        Command::Snapshot(args) => snapshot::run(args),
     }
 }
 

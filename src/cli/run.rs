@@ -3,6 +3,7 @@
 //! built-in scenes.
 
 use super::UsageError;
+use crate::headless::outputs::{OutputOptions, RunOutputs};
 use crate::headless::run::{self, RunRequest};
 use crate::scene::Preset;
 use crate::scene::builtin::{BUILTIN, DEFAULT_PRESET, builtin};
@@ -36,6 +37,71 @@ pub struct RunArgs {
     /// Do not use or fill the preparation cache.
     #[arg(long)]
     pub no_cache: bool,
+    /// Write numbered PNG frames into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub png: Option<PathBuf>,
+    /// Write an MP4 movie (H.264 through ffmpeg).
+    #[arg(long, value_name = "FILE")]
+    pub mp4: Option<PathBuf>,
+    /// Write a Rerun recording.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Stream the recording to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, value_name = "ADDR")]
+    pub rrd_connect: Option<String>,
+    /// Accumulated strain between frames (default 0.1).
+    #[arg(long, value_name = "STRAIN")]
+    pub frame_every: Option<f64>,
+    /// Frames per oscillation period (instead of --frame-every).
+    #[arg(long, value_name = "N")]
+    pub frames_per_cycle: Option<u32>,
+    /// Frame size WxH (default 1280x720).
+    #[arg(long, value_name = "WxH")]
+    pub size: Option<String>,
+    /// Colour particles by orientation, contacts or none.
+    #[arg(long)]
+    pub colour: Option<String>,
+    /// Draw the force network.
+    #[arg(long)]
+    pub forces: bool,
+    /// Movie frame rate (default 30).
+    #[arg(long)]
+    pub fps: Option<u32>,
+}
+
+/// Put the output flags into the preset's `[output]` section (flags win), so that they are
+/// validated with the rest and recorded in the run's preset.toml.
+fn output_overrides(args: &RunArgs) -> Vec<String> {
+    let mut sets = Vec::new();
+    let q = |p: &std::path::Path| format!("{:?}", p.display().to_string());
+    if let Some(p) = &args.png {
+        sets.push(format!("output.png={}", q(p)));
+    }
+    if let Some(p) = &args.mp4 {
+        sets.push(format!("output.mp4={}", q(p)));
+    }
+    if let Some(p) = &args.rrd {
+        sets.push(format!("output.rrd={}", q(p)));
+    }
+    if let Some(v) = args.frame_every {
+        sets.push(format!("output.frame_every={v:?}"));
+    }
+    if let Some(v) = args.frames_per_cycle {
+        sets.push(format!("output.frames_per_cycle={v}"));
+    }
+    if let Some(v) = &args.size {
+        sets.push(format!("output.size={v:?}"));
+    }
+    if let Some(v) = &args.colour {
+        sets.push(format!("output.colour={v:?}"));
+    }
+    if args.forces {
+        sets.push("output.forces=true".into());
+    }
+    if let Some(v) = args.fps {
+        sets.push(format!("output.fps={v}"));
+    }
+    sets
 }
 
 /// Resolve a preset name or path, apply overrides and validate; errors are usage errors.
@@ -61,10 +127,10 @@ pub fn resolve_preset(name: Option<&str>, overrides: &[String]) -> Result<Preset
 
 /// Run `arrest run`.
 pub fn run(args: RunArgs) -> Result<()> {
-    if let Some(t) = args.threads {
-        if t == 0 {
-            return Err(UsageError("--threads must be at least 1".into()).into());
-        }
+    if let Some(t) = args.threads
+        && t == 0
+    {
+        return Err(UsageError("--threads must be at least 1".into()).into());
     }
     let cache = if args.no_cache { None } else { Some(args.cache.clone()) };
     let stats = if let Some(dir) = &args.resume {
@@ -77,8 +143,17 @@ pub fn run(args: RunArgs) -> Result<()> {
         eprintln!("resumed run in {} finished", dir.display());
         stats
     } else {
-        let preset = resolve_preset(args.preset.as_deref(), &args.set)?;
+        let mut sets = args.set.clone();
+        sets.extend(output_overrides(&args));
+        let preset = resolve_preset(args.preset.as_deref(), &sets)?;
         let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&preset.name));
+        run::check_fresh(&out).map_err(|e| UsageError(format!("{e:#}")))?;
+        let mut options = OutputOptions::from_preset(&preset)?;
+        options.rrd_connect = args.rrd_connect.clone();
+        let mut observers: Vec<Box<dyn run::RunObserver>> = Vec::new();
+        if !options.is_empty() {
+            observers.push(Box::new(RunOutputs::open(&preset, &options)?));
+        }
         let req = RunRequest {
             preset,
             out: out.clone(),
@@ -86,7 +161,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             quiet: args.quiet,
             cache,
         };
-        let stats = run::start(req, Vec::new())?;
+        let stats = run::start(req, observers)?;
         eprintln!("run finished: {}", out.display());
         stats
     };

@@ -462,7 +462,7 @@ pub fn run_schedule(
                 }
             };
             let steps = system.steps() - start_steps;
-            if steps % SETTLE_CHECK_EVERY == 0 {
+            if steps.is_multiple_of(SETTLE_CHECK_EVERY) {
                 let mut settling = None;
                 if let StopRule::Settled { tolerance, .. } = stage.stop {
                     let (gap_rate, vmax) = settling_measures(system, target_t0);

@@ -533,14 +533,14 @@ impl System {
     /// Apply constant external forces (and torques in `theta`) to the mobile particles, for
     /// analytic tests; `None` removes them.
     pub fn set_external_force(&mut self, forces: Option<Vec<Dof>>) -> Result<(), CoreError> {
-        if let Some(f) = &forces {
-            if f.len() != self.n_mobile {
-                return Err(CoreError::Setup(format!(
-                    "external forces for {} particles, but the system has {}",
-                    f.len(),
-                    self.n_mobile
-                )));
-            }
+        if let Some(f) = &forces
+            && f.len() != self.n_mobile
+        {
+            return Err(CoreError::Setup(format!(
+                "external forces for {} particles, but the system has {}",
+                f.len(),
+                self.n_mobile
+            )));
         }
         self.external_force = forces;
         self.stage0_current = false;

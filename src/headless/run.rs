@@ -15,7 +15,7 @@ use crate::core::preparation::{self, PreparationRecord, Progress as PrepProgress
 use crate::io::state_file::{self, StateFile};
 use crate::io::table::{Cell, CsvTable};
 use crate::measure::asymmetry::{forward_sign, half_cycle_stress};
-use crate::measure::cycle::{CycleSample, cycle_averages};
+use crate::measure::cycle::{CycleAverages, CycleSample, cycle_averages};
 use crate::measure::instant::{self, MeasureSet, Sample, Window};
 use crate::scene::preset::{DriveKind, PreparationKind, Preset};
 use anyhow::{Context, Result, bail};
@@ -26,11 +26,16 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Something that watches a run (frames, movies, recordings): called after every sample and
-/// when the run ends. Observers must not change the system's physics.
+/// Something that watches a run (frames, movies, recordings): called after every sample, after
+/// every oscillation cycle, and when the run ends. Observers must not change the physics (they
+/// may evaluate the current state, which changes nothing).
 pub trait RunObserver: Send {
     /// A sample was taken (index k, its values).
     fn sample(&mut self, system: &mut System, index: u64, sample: &Sample) -> Result<()>;
+    /// An oscillation period ended at sample `at`.
+    fn cycle(&mut self, _index: u64, _at: &Sample, _averages: &CycleAverages) -> Result<()> {
+        Ok(())
+    }
     /// The run ended.
     fn finish(&mut self) -> Result<()>;
 }
@@ -171,13 +176,12 @@ pub fn prepare(
     }
     let key = cache_key(preset);
     let cached = cache.map(|dir| dir.join(format!("prep-{key:016x}.state")));
-    if let Some(path) = &cached {
-        if path.exists() {
-            if let Ok(file) = state_file::load(path) {
-                let system = System::from_state(file.state)?;
-                return Ok((system, file.preparation));
-            }
-        }
+    if let Some(path) = &cached
+        && path.exists()
+        && let Ok(file) = state_file::load(path)
+    {
+        let system = System::from_state(file.state)?;
+        return Ok((system, file.preparation));
     }
     let packing = preset.packing();
     let opts = preset.schedule();
@@ -282,20 +286,23 @@ impl Runner {
             Cell::Float(s.stress.yy),
             Cell::Float(s.wall_gap),
         ])?;
+        for o in &mut self.observers {
+            o.sample(&mut self.system, k, &s)?;
+        }
         if let Some(spc) = self.plan.samples_per_cycle {
             self.cycle_buffer.push(cycle_sample(&s));
             if self.cycle_buffer.len() as u64 == spc + 1 {
-                self.close_cycle(s.accumulated_strain)?;
+                let (index, c) = self.close_cycle(s.accumulated_strain)?;
+                for o in &mut self.observers {
+                    o.cycle(index, &s, &c)?;
+                }
             }
-        }
-        for o in &mut self.observers {
-            o.sample(&mut self.system, k, &s)?;
         }
         self.progress.next_sample += 1;
         Ok(())
     }
 
-    fn close_cycle(&mut self, accumulated_strain: f64) -> Result<()> {
+    fn close_cycle(&mut self, accumulated_strain: f64) -> Result<(u64, CycleAverages)> {
         let c = cycle_averages(
             &self.cycle_buffer,
             self.plan.rate_amplitude,
@@ -333,7 +340,7 @@ impl Runner {
         let last = *self.cycle_buffer.last().expect("a full cycle");
         self.cycle_buffer.clear();
         self.cycle_buffer.push(last);
-        Ok(())
+        Ok((index, c))
     }
 
     fn checkpoint(&mut self) -> Result<()> {
@@ -462,15 +469,21 @@ fn files_present(dir: &Path) -> bool {
         .any(|f| dir.join(f).exists())
 }
 
-/// Start a run in a fresh directory.
-pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<RunStats> {
-    if files_present(&req.out) {
+/// Fail if `dir` already holds a run (nothing is ever overwritten).
+pub fn check_fresh(dir: &Path) -> Result<()> {
+    if files_present(dir) {
         bail!(
             "{} already holds a run; choose another --out, or continue it with --resume {}",
-            req.out.display(),
-            req.out.display()
+            dir.display(),
+            dir.display()
         );
     }
+    Ok(())
+}
+
+/// Start a run in a fresh directory.
+pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<RunStats> {
+    check_fresh(&req.out)?;
     let bar = progress_bar(req.quiet, 1000, "prepare");
     let mut last = Instant::now();
     let mut on_progress = |p: &PrepProgress| {

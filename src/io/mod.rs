@@ -1,4 +1,11 @@
-//! Files at the edge of the program: state files (save/load), and the run outputs.
+//! Files at the edge of the program: state files (save/load), CSV tables, PNG frames and MP4
+//! movies (feature `render`), Rerun recordings (feature `rrd`).
 
+#[cfg(feature = "render")]
+pub mod mp4;
+#[cfg(feature = "render")]
+pub mod png;
+#[cfg(feature = "rrd")]
+pub mod rrd;
 pub mod state_file;
 pub mod table;

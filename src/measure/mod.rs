@@ -9,6 +9,7 @@
 
 pub mod asymmetry;
 pub mod cycle;
+pub mod frame;
 pub mod instant;
 pub mod relaxation;
 pub mod stats;

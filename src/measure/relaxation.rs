@@ -73,7 +73,7 @@ pub fn fit_exponential(x: &[f64], y: &[f64]) -> Relaxation {
     let x0 = x[0];
     let xs: Vec<f64> = x.iter().map(|v| v - x0).collect();
     let range = xs[n - 1];
-    if !(range > 0.0) {
+    if range.is_nan() || range <= 0.0 {
         return unresolved;
     }
     // Start: A0 from the first tenth, A∞ from the last fifth, κ⁻¹ at a fifth of the range.

@@ -12,7 +12,7 @@
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs
 //! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after
-//! [output]       png, mp4, rrd, frame_every, frames_per_cycle, size
+//! [output]       png, mp4, rrd, frame_every, frames_per_cycle, size, colour, forces, fps
 //! ```
 //!
 //! Unknown keys and wrong types are rejected by the parser (with line and column); values out of
@@ -244,6 +244,12 @@ pub struct OutputSection {
     pub frames_per_cycle: Option<u32>,
     /// Frame size "WxH".
     pub size: Option<String>,
+    /// Colour by "orientation", "contacts" or "none".
+    pub colour: Option<crate::render::ColourMode>,
+    /// Draw the force network.
+    pub forces: Option<bool>,
+    /// Movie frame rate.
+    pub fps: Option<u32>,
 }
 
 /// A scene.
@@ -442,13 +448,18 @@ impl Preset {
         if let Some(e) = o.frame_every {
             require(e > 0.0, "output.frame_every", e, "> 0 (accumulated strain)")?;
         }
-        if let Some(f) = o.frames_per_cycle {
-            if f < 1 {
-                return Err(invalid("output.frames_per_cycle", f, "an integer ≥ 1"));
-            }
+        if let Some(f) = o.frames_per_cycle
+            && f < 1
+        {
+            return Err(invalid("output.frames_per_cycle", f, "an integer ≥ 1"));
         }
         if let Some(size) = &o.size {
             parse_size(size).map_err(|allowed| invalid("output.size", size, &allowed))?;
+        }
+        if let Some(fps) = o.fps
+            && !(1..=240).contains(&fps)
+        {
+            return Err(invalid("output.fps", fps, "1–240"));
         }
         Ok(())
     }
@@ -511,7 +522,7 @@ pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
     let (w, h) = text.split_once(['x', 'X']).ok_or_else(|| allowed.clone())?;
     let w: u32 = w.trim().parse().map_err(|_| allowed.clone())?;
     let h: u32 = h.trim().parse().map_err(|_| allowed.clone())?;
-    let ok = |v: u32| (16..=8192).contains(&v) && v % 2 == 0;
+    let ok = |v: u32| (16..=8192).contains(&v) && v.is_multiple_of(2);
     if ok(w) && ok(h) { Ok((w, h)) } else { Err(allowed) }
 }
 

@@ -424,7 +424,7 @@ mod tests {
         let (rx, ry) = (0.9, 0.2);
         let (_, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
         let g = g.expect("overlap");
-        let exact = 0.95 - (rx * rx + ry * ry as f64).sqrt();
+        let exact = 0.95 - (rx * rx + ry * ry).sqrt();
         assert!((g.overlap - exact).abs() < 1e-12, "{} {}", g.overlap, exact);
         let d = contact_discs(0.5, 0.45, rx, ry).unwrap();
         assert!((d.overlap - exact).abs() < 1e-15);

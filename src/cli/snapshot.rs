@@ -1,0 +1,100 @@
+//! `arrest snapshot STATE --out FILE.png`: render a saved state (a preparation, a checkpoint or a
+//! final `state.bin`) to a PNG with the off-screen renderer.
+
+use super::UsageError;
+use crate::core::System;
+use crate::io::{png, state_file};
+use crate::measure::frame::{CaptureOptions, FrameInfo, FrameSnapshot};
+use crate::measure::instant::{MeasureSet, Window, sample};
+use crate::render::{ColourMode, Offscreen, SceneStyle};
+use crate::scene::preset::parse_size;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Options of `arrest snapshot`.
+#[derive(Debug, Args)]
+pub struct SnapshotArgs {
+    /// State file to draw.
+    pub state: PathBuf,
+    /// PNG to write.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Frame size WxH.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// Colour by: orientation, contacts or none.
+    #[arg(long, value_enum, default_value = "orientation")]
+    pub colour: ColourArg,
+    /// Draw the force network.
+    #[arg(long)]
+    pub forces: bool,
+    /// Label shown above the scene (default: the file name).
+    #[arg(long)]
+    pub label: Option<String>,
+}
+
+/// Colour modes on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColourArg {
+    /// Cyclic orientation map.
+    Orientation,
+    /// Contact-number palette.
+    Contacts,
+    /// Plain.
+    None,
+}
+
+impl From<ColourArg> for ColourMode {
+    fn from(c: ColourArg) -> Self {
+        match c {
+            ColourArg::Orientation => ColourMode::Orientation,
+            ColourArg::Contacts => ColourMode::Contacts,
+            ColourArg::None => ColourMode::None,
+        }
+    }
+}
+
+/// The overlay numbers of a system now.
+pub fn frame_info(system: &mut System, label: String, wall_exclusion: f64) -> FrameInfo {
+    let w = Window::new(system, wall_exclusion);
+    let s = sample(system, &w, MeasureSet { stress: false, ..MeasureSet::ALL });
+    let (gamma0, j) = match system.drive().drive {
+        crate::core::Drive::Oscillatory { strain_amplitude, viscous_number } => {
+            (Some(strain_amplitude), Some(viscous_number))
+        }
+        crate::core::Drive::Steady { viscous_number } => (None, Some(viscous_number)),
+        crate::core::Drive::None => (None, None),
+    };
+    FrameInfo {
+        label,
+        strain_amplitude: gamma0,
+        friction: system.params().friction,
+        viscous_number: j,
+        accumulated_strain: system.accumulated_strain(),
+        nematic_order: s.nematic_order,
+        packing_fraction: s.packing_fraction,
+        contact_number: s.contact_number,
+        mean_angle_deg: s.mean_angle_deg,
+        note: None,
+    }
+}
+
+/// Run `arrest snapshot`.
+pub fn run(args: SnapshotArgs) -> Result<()> {
+    let size = parse_size(&args.size)
+        .map_err(|allowed| UsageError(format!("--size {}: expected {allowed}", args.size)))?;
+    let file = state_file::load(&args.state).map_err(|e| UsageError(format!("{e:#}")))?;
+    let mut system = System::from_state(file.state).context("restoring the state")?;
+    let label = args.label.clone().unwrap_or_else(|| args.state.display().to_string());
+    let info = frame_info(&mut system, label, 5.0);
+    let style = SceneStyle { colour: args.colour.into(), forces: args.forces };
+    let options =
+        CaptureOptions { contacts: style.colour == ColourMode::Contacts, forces: args.forces };
+    let frame = FrameSnapshot::capture(&mut system, options, info);
+    let mut renderer = Offscreen::new([size.0, size.1])?;
+    let pixels = renderer.render(&[(&frame, style)])?;
+    png::write_png(&args.out, pixels, [size.0, size.1])?;
+    eprintln!("wrote {} ({}x{}, {})", args.out.display(), size.0, size.1, renderer.adapter());
+    Ok(())
+}
