@@ -3,6 +3,8 @@
 //! code (2 for bad input, 1 for failures while running).
 
 pub mod bench;
+#[cfg(feature = "render")]
+pub mod demo;
 pub mod run;
 #[cfg(feature = "render")]
 pub mod snapshot;
@@ -22,6 +24,10 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// The demonstration of orientational arrest: frictionless vs frictional ellipses side by
+    /// side (writes demo.mp4, demo.rrd, demo.png and both runs' data).
+    #[cfg(feature = "render")]
+    Demo(demo::DemoArgs),
     /// Run a scene headlessly and write its data (timeseries, cycles, summary, states).
     Run(run::RunArgs),
     /// List the built-in scene presets.
@@ -48,6 +54,8 @@ impl std::error::Error for UsageError {}
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        #[cfg(feature = "render")]
+        Command::Demo(args) => demo::run(args),
         Command::Run(args) => run::run(args),
         Command::Presets(args) => presets_cmd(args),
         Command::Bench(args) => bench::run(args),

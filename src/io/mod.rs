@@ -3,7 +3,7 @@
 
 #[cfg(feature = "render")]
 pub mod mp4;
-#[cfg(feature = "render")]
+pub mod plot;
 pub mod png;
 #[cfg(feature = "rrd")]
 pub mod rrd;

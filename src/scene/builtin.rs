@@ -3,6 +3,7 @@
 /// (name, TOML text) of every built-in preset, in listing order.
 pub const BUILTIN: &[(&str, &str)] = &[
     ("quick", include_str!("../../presets/quick.toml")),
+    ("demo", include_str!("../../presets/demo.toml")),
     ("fig1-frictional-presheared", include_str!("../../presets/fig1-frictional-presheared.toml")),
     ("fig1-frictional-random", include_str!("../../presets/fig1-frictional-random.toml")),
     (

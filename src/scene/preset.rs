@@ -8,7 +8,8 @@
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
 //! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
-//!                presheared_strain, path, compression_stiffness, preshear_stiffness
+//!                presheared_strain, path, compression_stiffness, preshear_stiffness,
+//!                compression_max_time, stage_max_time, settle_max_time (caps, in t0)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs
 //! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after
@@ -139,6 +140,12 @@ pub struct PreparationSection {
     pub compression_stiffness: f64,
     /// k_n/P of the pre-shear stage.
     pub preshear_stiffness: f64,
+    /// Cap of the dilute compression stage, in t0 (of its stiffness).
+    pub compression_max_time: f64,
+    /// Cap of each intermediate (soft) stage, in t0.
+    pub stage_max_time: f64,
+    /// Cap of the final settling at the target stiffness, in t0.
+    pub settle_max_time: f64,
 }
 
 impl Default for PreparationSection {
@@ -151,6 +158,9 @@ impl Default for PreparationSection {
             path: None,
             compression_stiffness: o.compression_stiffness,
             preshear_stiffness: o.preshear_stiffness,
+            compression_max_time: o.compression_max_time_t0,
+            stage_max_time: o.stage_max_time_t0,
+            settle_max_time: o.settle_max_time_t0,
         }
     }
 }
@@ -390,6 +400,13 @@ impl Preset {
             q.preshear_stiffness,
             "> 0",
         )?;
+        for (key, v) in [
+            ("preparation.compression_max_time", q.compression_max_time),
+            ("preparation.stage_max_time", q.stage_max_time),
+            ("preparation.settle_max_time", q.settle_max_time),
+        ] {
+            require(v > 0.0, key, v, "> 0 (in units of t0)")?;
+        }
         let d = &self.drive;
         match d.kind {
             DriveKind::Oscillatory => {
@@ -490,9 +507,13 @@ impl Preset {
 
     /// Schedule options of the preparation.
     pub fn schedule(&self) -> ScheduleOptions {
+        let q = &self.preparation;
         ScheduleOptions {
-            compression_stiffness: self.preparation.compression_stiffness,
-            preshear_stiffness: self.preparation.preshear_stiffness,
+            compression_stiffness: q.compression_stiffness,
+            preshear_stiffness: q.preshear_stiffness,
+            compression_max_time_t0: q.compression_max_time,
+            stage_max_time_t0: q.stage_max_time,
+            settle_max_time_t0: q.settle_max_time,
             ..ScheduleOptions::default()
         }
     }

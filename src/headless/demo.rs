@@ -1,0 +1,306 @@
+//! `arrest demo`: the paper's point in one movie. Two pre-sheared packings, frictionless and
+//! frictional (μp = 0.4), under the same oscillatory shear (γ0 = 0.1), side by side, coloured by
+//! orientation: the frictional one forgets its pre-shear (S2 and θ relax), the frictionless one
+//! stays arrested.
+//!
+//! The two runs are ordinary `arrest run`s of the built-in `demo` preset (μp overridden), each on
+//! its own thread with its own data files (`DIR/frictional/`, `DIR/frictionless/`). They send
+//! their samples and frames to this thread, which pairs the frames by index, renders them side
+//! by side into `DIR/demo.mp4`, logs both to `DIR/demo.rrd` (under `frictional/` and
+//! `frictionless/`), and at the end plots S2 and θ against accumulated strain into `DIR/demo.png`.
+
+use super::outputs::{FrameCadence, FrameSink, OutputOptions, frame_info};
+use super::run::{self, RunObserver, RunRequest, RunStats};
+use super::summary::Table;
+use crate::core::System;
+use crate::io::plot::{PALETTE, Panel, Series, plot_png};
+use crate::measure::cycle::CycleAverages;
+use crate::measure::frame::{CaptureOptions, FrameSnapshot};
+use crate::measure::instant::Sample;
+use crate::measure::relaxation::fit_exponential;
+use crate::render::{ColourMode, SceneStyle};
+use crate::scene::Preset;
+use crate::scene::builtin::builtin;
+use anyhow::{Context, Result, anyhow};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::VecDeque;
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::mpsc;
+
+/// Options of the demo.
+#[derive(Clone, Debug)]
+pub struct DemoOptions {
+    /// Output directory.
+    pub out: PathBuf,
+    /// No progress bar.
+    pub quiet: bool,
+    /// Movie frame size.
+    pub size: (u32, u32),
+    /// Movie frame rate.
+    pub fps: u32,
+    /// Preparation cache.
+    pub cache: Option<PathBuf>,
+    /// Extra `--set` overrides applied to both runs.
+    pub sets: Vec<String>,
+}
+
+/// The two scenes: (directory name, label, friction).
+pub const SCENES: [(&str, &str, f64); 2] = [
+    ("frictionless", "frictionless, μp = 0 (pre-sheared)", 0.0),
+    ("frictional", "frictional, μp = 0.4 (pre-sheared)", 0.4),
+];
+
+enum Msg {
+    Sample(usize, Sample),
+    Cycle(usize, Sample, CycleAverages),
+    Frame(usize, Sample, FrameSnapshot),
+    Done(usize, Result<RunStats>),
+}
+
+/// Forwards a run's samples and frames to the compositor.
+struct Forward {
+    scene: usize,
+    preset: Preset,
+    label: String,
+    cadence: FrameCadence,
+    capture: CaptureOptions,
+    tx: mpsc::Sender<Msg>,
+}
+
+impl RunObserver for Forward {
+    fn sample(&mut self, system: &mut System, index: u64, s: &Sample) -> Result<()> {
+        let send = |m| self.tx.send(m).map_err(|_| anyhow!("the demo's compositor stopped"));
+        send(Msg::Sample(self.scene, *s))?;
+        if self.cadence.take(index, s.accumulated_strain) {
+            let info = frame_info(&self.preset, &self.label, system.params().friction, s);
+            send(Msg::Frame(self.scene, *s, FrameSnapshot::capture(system, self.capture, info)))?;
+        }
+        Ok(())
+    }
+
+    fn cycle(&mut self, _index: u64, at: &Sample, c: &CycleAverages) -> Result<()> {
+        self.tx
+            .send(Msg::Cycle(self.scene, *at, *c))
+            .map_err(|_| anyhow!("the demo's compositor stopped"))
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The presets of the two scenes.
+pub fn demo_presets(sets: &[String]) -> Result<[Preset; 2]> {
+    let text = builtin("demo").context("the built-in demo preset is missing")?;
+    let make = |friction: f64| {
+        let mut all = sets.to_vec();
+        all.push(format!("particles.friction={friction}"));
+        Preset::from_toml(text, &all).map_err(|e| anyhow!("demo preset: {e}"))
+    };
+    Ok([make(SCENES[0].2)?, make(SCENES[1].2)?])
+}
+
+/// Run the demo.
+pub fn run_demo(opts: &DemoOptions) -> Result<()> {
+    let presets = demo_presets(&opts.sets)?;
+    for (name, _, _) in SCENES {
+        run::check_fresh(&opts.out.join(name))?;
+    }
+    std::fs::create_dir_all(&opts.out)
+        .with_context(|| format!("creating {}", opts.out.display()))?;
+    let outputs = OutputOptions {
+        mp4: Some(opts.out.join("demo.mp4")),
+        rrd: cfg!(feature = "rrd").then(|| opts.out.join("demo.rrd")),
+        size: opts.size,
+        fps: opts.fps,
+        style: SceneStyle { colour: ColourMode::Orientation, forces: false },
+        ..OutputOptions::from_preset(&presets[0])?
+    };
+    // Encoder and GPU first: fail before any simulation if either is missing.
+    let mut sink = FrameSink::open(&outputs, "arrest-demo")?;
+    let cadence = FrameCadence::new(&presets[0], &outputs);
+    let expected_frames = match cadence {
+        FrameCadence::Strain { every, .. } => (presets[0].run.strain / every).floor() as u64 + 1,
+        FrameCadence::PerCycle { frames, .. } => {
+            (presets[0].run.strain / (4.0 * presets[0].drive.strain_amplitude)).round() as u64
+                * frames
+                + 1
+        }
+    };
+    let bar = if opts.quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::new(expected_frames);
+        b.set_style(
+            ProgressStyle::with_template(
+                "{prefix:>8} [{bar:30}] {pos}/{len} frames {msg} ETA {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b.set_prefix("demo");
+        b.set_message("preparing both packings…");
+        b
+    };
+    let (tx, rx) = mpsc::channel();
+    let results = std::thread::scope(|scope| -> Result<Vec<RunStats>> {
+        for (k, preset) in presets.iter().enumerate() {
+            let tx = tx.clone();
+            let forward = Forward {
+                scene: k,
+                preset: preset.clone(),
+                label: SCENES[k].1.to_string(),
+                cadence,
+                capture: outputs.capture(),
+                tx: tx.clone(),
+            };
+            let req = RunRequest {
+                preset: preset.clone(),
+                out: opts.out.join(SCENES[k].0),
+                threads: Some(1),
+                quiet: true,
+                cache: opts.cache.clone(),
+            };
+            scope.spawn(move || {
+                let result = run::start(req, vec![Box::new(forward)]);
+                let _ = tx.send(Msg::Done(k, result));
+            });
+        }
+        drop(tx);
+        let mut pending: [VecDeque<(Sample, FrameSnapshot)>; 2] =
+            [VecDeque::new(), VecDeque::new()];
+        let mut latest = [0.0f64; 2];
+        let mut stats = vec![None, None];
+        let mut failure = None;
+        for msg in rx {
+            match msg {
+                Msg::Sample(k, s) => {
+                    sink.log_sample(&format!("{}/", SCENES[k].0), &s)?;
+                    latest[k] = s.accumulated_strain;
+                }
+                Msg::Cycle(k, at, c) => sink.log_cycle(&format!("{}/", SCENES[k].0), &at, &c)?,
+                Msg::Frame(k, s, f) => {
+                    pending[k].push_back((s, f));
+                    while !pending[0].is_empty() && !pending[1].is_empty() {
+                        let (s0, f0) = pending[0].pop_front().expect("non-empty");
+                        let (s1, f1) = pending[1].pop_front().expect("non-empty");
+                        sink.frame(&[("frictionless/", &s0, &f0), ("frictional/", &s1, &f1)])?;
+                        bar.set_position(sink.frames());
+                        bar.set_message(format!(
+                            "γ_acc {:.2} / {:.2}",
+                            latest[0].min(latest[1]),
+                            presets[0].run.strain
+                        ));
+                    }
+                }
+                Msg::Done(k, r) => match r {
+                    Ok(s) => stats[k] = Some(s),
+                    Err(e) => failure = Some(e.context(format!("the {} run failed", SCENES[k].0))),
+                },
+            }
+        }
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        Ok(stats.into_iter().flatten().collect())
+    })?;
+    bar.finish_and_clear();
+    sink.finish()?;
+    plot_demo(opts)?;
+    report(opts, &results)?;
+    Ok(())
+}
+
+/// `demo.png`: S2 and θ_{e·ŷ} against accumulated strain for both scenes: every sample as a
+/// thin pale line, the per-cycle values (S2 shear-rate weighted, θ the cycle mean) on top, and
+/// the fitted relaxation where it resolves.
+fn plot_demo(opts: &DemoOptions) -> Result<()> {
+    let panel = |title: &str, y: &str| Panel {
+        title: title.into(),
+        x_label: "accumulated strain γ_acc".into(),
+        y_label: y.into(),
+        ..Default::default()
+    };
+    let mut s2 = panel("nematic order S2", "S2");
+    let mut theta = panel("mean angle θ(e·ŷ)", "θ (degrees)");
+    let pale = |c: (u8, u8, u8)| {
+        (
+            ((c.0 as u16 + 2 * 255) / 3) as u8,
+            ((c.1 as u16 + 2 * 255) / 3) as u8,
+            ((c.2 as u16 + 2 * 255) / 3) as u8,
+        )
+    };
+    for (k, (name, label, _)) in SCENES.iter().enumerate() {
+        let dir = opts.out.join(name);
+        let cycles = Table::read(&dir.join("cycles.csv"))?;
+        let ts = Table::read(&dir.join("timeseries.csv"))?;
+        let colour = PALETTE[k];
+        let acc = ts.column("accumulated_strain");
+        let cycle_acc = cycles.column("accumulated_strain");
+        // θ per cycle: the mean of the cycle's samples.
+        let spc = (ts.len().saturating_sub(1)) / cycles.len().max(1);
+        let th = ts.column("mean_angle_deg");
+        let cycle_theta: Vec<f64> = (0..cycles.len())
+            .map(|c| th[c * spc + 1..=(c + 1) * spc].iter().sum::<f64>() / spc as f64)
+            .collect();
+        for (panel, raw, per_cycle) in [
+            (&mut s2, ts.column("nematic_order"), cycles.column("nematic_order")),
+            (&mut theta, th.clone(), cycle_theta),
+        ] {
+            panel.series.push(Series {
+                label: String::new(),
+                x: acc.clone(),
+                y: raw,
+                colour: pale(colour),
+                markers: false,
+            });
+            panel.series.push(Series {
+                label: format!("{label}, per cycle"),
+                x: cycle_acc.clone(),
+                y: per_cycle.clone(),
+                colour,
+                markers: true,
+            });
+            let fit = fit_exponential(&cycle_acc, &per_cycle);
+            if fit.resolved {
+                let x0 = cycle_acc[0];
+                let x1 = cycle_acc[cycle_acc.len() - 1];
+                let xs: Vec<f64> = (0..=100).map(|m| x0 + (x1 - x0) * m as f64 / 100.0).collect();
+                let ys = xs
+                    .iter()
+                    .map(|&x| fit.a_inf + (fit.a0 - fit.a_inf) * (-(x - x0) / fit.kappa_inv).exp())
+                    .collect();
+                panel.series.push(Series {
+                    label: format!(
+                        "fit ({name}): κ⁻¹ = {:.1} ± {:.1}",
+                        fit.kappa_inv, fit.kappa_inv_stderr
+                    ),
+                    x: xs,
+                    y: ys,
+                    colour: PALETTE[6],
+                    markers: false,
+                });
+            }
+        }
+    }
+    plot_png(&opts.out.join("demo.png"), (1400, 560), &[s2, theta], (1, 2))
+}
+
+fn report(opts: &DemoOptions, stats: &[RunStats]) -> Result<()> {
+    if opts.quiet {
+        return Ok(());
+    }
+    for (name, label, _) in SCENES {
+        let ts = Table::read(&opts.out.join(name).join("timeseries.csv"))?;
+        let s2 = ts.column("nematic_order");
+        let th = ts.column("mean_angle_deg");
+        if let (Some(a), Some(b), Some(c), Some(d)) = (s2.first(), s2.last(), th.first(), th.last())
+        {
+            eprintln!("{label:>36}: S2 {a:.3} → {b:.3}, θ(e·ŷ) {c:+.1}° → {d:+.1}°");
+        }
+    }
+    let steps: u64 = stats.iter().map(|s| s.steps).sum();
+    eprintln!("wrote {}/demo.mp4, demo.rrd, demo.png ({steps} steps in all)", opts.out.display());
+    Ok(())
+}

@@ -1,0 +1,212 @@
+//! Static plots (PNG and SVG) with plotters: panels of line series on linear or logarithmic
+//! axes. Text uses the DejaVu Sans font embedded from `assets/fonts` (no system fonts needed).
+
+use anyhow::{Result, anyhow};
+use plotters::coord::combinators::IntoLogRange;
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+/// The embedded font.
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// One line (and markers) of a panel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// x values.
+    pub x: Vec<f64>,
+    /// y values.
+    pub y: Vec<f64>,
+    /// sRGB colour.
+    pub colour: (u8, u8, u8),
+    /// Draw markers at the points.
+    pub markers: bool,
+}
+
+/// A panel: axes with series.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Panel {
+    /// Title above the panel.
+    pub title: String,
+    /// x axis label.
+    pub x_label: String,
+    /// y axis label.
+    pub y_label: String,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+    /// Logarithmic y axis.
+    pub log_y: bool,
+    /// The lines.
+    pub series: Vec<Series>,
+    /// Put the legend in the upper right corner (default: lower left).
+    pub legend_upper_right: bool,
+}
+
+/// A qualitative palette (Okabe–Ito), distinguishable with colour-vision deficiencies.
+pub const PALETTE: [(u8, u8, u8); 7] = [
+    (0, 114, 178),
+    (213, 94, 0),
+    (0, 158, 115),
+    (204, 121, 167),
+    (230, 159, 0),
+    (86, 180, 233),
+    (0, 0, 0),
+];
+
+fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::MAX, f64::MIN);
+    for v in values.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if lo > hi {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        (lo / 1.3, hi * 1.3)
+    } else {
+        let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 * lo.abs().max(1.0) };
+        (lo - pad, hi + pad)
+    }
+}
+
+fn draw_panel<DB, X, Y>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    panel: &Panel,
+    x: X,
+    y: Y,
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let err = |e: String| anyhow!("drawing a plot: {e}");
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 20))
+        .margin(12)
+        .x_label_area_size(42)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x, y)
+        .map_err(|e| err(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 16))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| err(e.to_string()))?;
+    for s in &panel.series {
+        let colour = RGBColor(s.colour.0, s.colour.1, s.colour.2);
+        let points: Vec<(f64, f64)> =
+            s.x.iter()
+                .zip(&s.y)
+                .filter(|(a, b)| {
+                    a.is_finite()
+                        && b.is_finite()
+                        && (!panel.log_x || **a > 0.0)
+                        && (!panel.log_y || **b > 0.0)
+                })
+                .map(|(a, b)| (*a, *b))
+                .collect();
+        let style = ShapeStyle::from(&colour).stroke_width(if s.markers { 2 } else { 1 });
+        let drawn = chart
+            .draw_series(LineSeries::new(points.clone(), style))
+            .map_err(|e| err(e.to_string()))?;
+        if !s.label.is_empty() {
+            drawn
+                .label(&s.label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+        }
+        if s.markers {
+            chart
+                .draw_series(
+                    points.iter().map(|&p| Circle::new(p, 3, ShapeStyle::from(&colour).filled())),
+                )
+                .map_err(|e| err(e.to_string()))?;
+        }
+    }
+    if panel.series.iter().any(|s| !s.label.is_empty()) {
+        let position = if panel.legend_upper_right {
+            SeriesLabelPosition::UpperRight
+        } else {
+            SeriesLabelPosition::LowerLeft
+        };
+        chart
+            .configure_series_labels()
+            .position(position)
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    panels: &[Panel],
+    grid: (usize, usize),
+) -> Result<()> {
+    register_font();
+    root.fill(&WHITE).map_err(|e| anyhow!("drawing a plot: {e}"))?;
+    let areas = root.split_evenly(grid);
+    for (area, panel) in areas.iter().zip(panels) {
+        let xr = range(panel.series.iter().flat_map(|s| s.x.iter().cloned()), panel.log_x);
+        let yr = range(panel.series.iter().flat_map(|s| s.y.iter().cloned()), panel.log_y);
+        let lin = |r: (f64, f64)| -> RangedCoordf64 { (r.0..r.1).into() };
+        match (panel.log_x, panel.log_y) {
+            (false, false) => draw_panel(area, panel, lin(xr), lin(yr))?,
+            (true, false) => draw_panel(area, panel, (xr.0..xr.1).log_scale(), lin(yr))?,
+            (false, true) => draw_panel(area, panel, lin(xr), (yr.0..yr.1).log_scale())?,
+            (true, true) => {
+                draw_panel(area, panel, (xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())?
+            }
+        }
+    }
+    root.present().map_err(|e| anyhow!("drawing a plot: {e}"))?;
+    Ok(())
+}
+
+/// Draw `panels` on a `grid` = (rows, columns) into a PNG of `size` pixels.
+pub fn plot_png(
+    path: &Path,
+    size: (u32, u32),
+    panels: &[Panel],
+    grid: (usize, usize),
+) -> Result<()> {
+    let mut rgb = vec![255u8; (3 * size.0 * size.1) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        draw(root, panels, grid)?;
+    }
+    image::save_buffer(path, &rgb, size.0, size.1, image::ExtendedColorType::Rgb8)
+        .map_err(|e| anyhow!("writing {}: {e}", path.display()))
+}
+
+/// The same as an SVG file.
+pub fn plot_svg(
+    path: &Path,
+    size: (u32, u32),
+    panels: &[Panel],
+    grid: (usize, usize),
+) -> Result<()> {
+    let root = SVGBackend::new(path, size).into_drawing_area();
+    draw(root, panels, grid)
+}
