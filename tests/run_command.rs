@@ -239,6 +239,100 @@ fn bad_presets_are_rejected_with_exit_code_2_and_no_output() {
 }
 
 #[test]
+fn time_steps_beyond_the_stability_limit_are_refused_unless_forced() {
+    let dir = scratch("stability");
+    let out_dir = dir.join("refused");
+    let out = arrest()
+        .args(["run", "quick", "--set", "integrator.dt=0.3", "--quiet", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    // α = 3: the largest stable δt/t0 is 0.1 × 2√3/1.6 = 0.2165.
+    for needle in ["integrator.dt", "0.2165", "--force"] {
+        assert!(stderr.contains(needle), "message lacks `{needle}`: {stderr}");
+    }
+    assert!(!out_dir.exists());
+    // Just below the limit it runs, and the summary records the margin.
+    let below = dir.join("below");
+    run_ok(&[
+        "run",
+        "quick",
+        "--set",
+        "integrator.dt=0.21",
+        "--set",
+        "run.strain=0.4",
+        "--quiet",
+        "--out",
+        below.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(below.join("summary.json")).unwrap()).unwrap();
+    let margin = summary["run"]["stability_margin"].as_f64().unwrap();
+    assert!((margin - 0.2165 / 0.21).abs() < 1e-3, "margin {margin}");
+    // --force runs it anyway (the estimate is conservative: this packing survives) and the
+    // summary says the margin was below 1.
+    let forced = dir.join("forced");
+    let out = arrest()
+        .args(["run", "quick", "--set", "integrator.dt=0.3", "--set", "run.strain=0.4"])
+        .args(["--quiet", "--force", "--out"])
+        .arg(&forced)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("running anyway"));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(forced.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["run"]["stability_margin"].as_f64().unwrap() < 1.0);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_tripped_guard_stops_the_run_keeps_its_files_and_saves_the_last_good_state() {
+    let dir = scratch("guard");
+    let out_dir = dir.join("run");
+    // Overlaps in this soft packing are ~10⁻³ d: a guard at 10⁻⁴ trips on the first step.
+    let out = arrest()
+        .args(["run", "quick", "--set", "run.max_overlap=1e-4", "--quiet", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    for needle in ["step 1", "particles", "overlap", "failed-state.bin", "run.max_overlap"] {
+        assert!(stderr.contains(needle), "message lacks `{needle}`: {stderr}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    // What was written is kept: the header and the first sample, no NaN anywhere.
+    let ts = std::fs::read_to_string(out_dir.join("timeseries.csv")).unwrap();
+    assert_eq!(ts.lines().count(), 2, "{ts}");
+    assert!(!ts.to_lowercase().contains("nan"));
+    for f in ["preset.toml", "prepared.bin", "checkpoint.bin", "cycles.csv"] {
+        assert!(out_dir.join(f).exists(), "{f} missing");
+    }
+    assert!(!out_dir.join("summary.json").exists());
+    // The last good state loads as a preparation and continues with a sensible guard.
+    let failed = out_dir.join("failed-state.bin");
+    let again = dir.join("again");
+    run_ok(&[
+        "run",
+        "quick",
+        "--set",
+        "preparation.kind=\"load\"",
+        "--set",
+        &format!("preparation.path={:?}", failed.display().to_string()),
+        "--set",
+        "run.strain=0.4",
+        "--quiet",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(again.join("summary.json").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn presets_are_listed() {
     let out = run_ok(&["presets"]);
     let text = String::from_utf8_lossy(&out.stdout);

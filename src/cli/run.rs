@@ -3,6 +3,7 @@
 //! built-in scenes.
 
 use super::UsageError;
+use crate::core::stability::stability;
 use crate::headless::outputs::{OutputOptions, RunOutputs};
 use crate::headless::run::{self, RunRequest};
 use crate::scene::Preset;
@@ -67,6 +68,30 @@ pub struct RunArgs {
     /// Movie frame rate (default 30).
     #[arg(long)]
     pub fps: Option<u32>,
+    /// Run even if integrator.dt is beyond the estimated stability limit.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Refuse a time step beyond the estimated stability limit (MODEL.md check 7) unless forced.
+pub fn check_stability(preset: &Preset, force: bool) -> Result<()> {
+    let s = stability(&preset.model_params());
+    if s.margin >= 1.0 {
+        return Ok(());
+    }
+    let message = format!(
+        "integrator.dt = {} t0 is beyond the stability limit of {} (margin {:.3} < 1): the largest stable value is integrator.dt = {:.4}",
+        preset.integrator.dt,
+        preset.integrator.method.name(),
+        s.margin,
+        s.max_dt_over_t0
+    );
+    if force {
+        eprintln!("warning: {message}; running anyway (--force)");
+        Ok(())
+    } else {
+        Err(UsageError(format!("{message} (--force runs it anyway)")).into())
+    }
 }
 
 /// Put the output flags into the preset's `[output]` section (flags win), so that they are
@@ -146,6 +171,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         let mut sets = args.set.clone();
         sets.extend(output_overrides(&args));
         let preset = resolve_preset(args.preset.as_deref(), &sets)?;
+        check_stability(&preset, args.force)?;
         let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&preset.name));
         run::check_fresh(&out).map_err(|e| UsageError(format!("{e:#}")))?;
         let mut options = OutputOptions::from_preset(&preset)?;

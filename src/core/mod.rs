@@ -27,6 +27,7 @@ pub mod parallel;
 pub mod params;
 pub mod preparation;
 pub mod rng;
+pub mod stability;
 pub mod system;
 pub mod units;
 
@@ -34,6 +35,6 @@ pub use drive::{Drive, DriveState};
 pub use error::CoreError;
 pub use params::{Derived, Integrator, ModelParams};
 pub use system::{
-    ContactView, Dof, LiveChange, Particle, Pose, System, SystemState, WallRow, WallState,
+    ContactView, Dof, Guards, LiveChange, Particle, Pose, System, SystemState, WallRow, WallState,
     WallsSpec,
 };

@@ -181,7 +181,10 @@ impl ParticlePass<'_> {
                     };
                     advance(&scratch[off].pose0, &mean, dt, turn)
                 }
-                Advance::Euler => advance(&q, &v, dt, turn),
+                Advance::Euler => {
+                    scratch[off].pose0 = q;
+                    advance(&q, &v, dt, turn)
+                }
             };
             pose[off] = next;
             if self.discs {

@@ -18,6 +18,14 @@ pub enum Integrator {
 }
 
 impl Integrator {
+    /// The name used in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Heun => "heun",
+            Integrator::Euler => "euler",
+        }
+    }
+
     /// Force evaluations per step.
     pub fn stages(self) -> usize {
         match self {

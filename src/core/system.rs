@@ -142,6 +142,15 @@ struct WallVelocity {
     top_vx: f64,
 }
 
+/// Step guards (see [`System::set_guards`]); all off by default.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Guards {
+    /// Largest allowed δn/(b_i + b_j) of any contact.
+    pub max_overlap_ratio: Option<f64>,
+    /// Allowed range of the wall gap h.
+    pub gap_range: Option<(f64, f64)>,
+}
+
 /// Live-changeable parameters (see [`System::set_live`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LiveChange {
@@ -221,6 +230,7 @@ pub struct System {
     steps: u64,
     accumulated_strain: f64,
     external_force: Option<Vec<Dof>>,
+    guards: Guards,
     pairs: PairList,
     ref_pos: Vec<(f64, f64)>,
     warm: Vec<PairWarmStart>,
@@ -392,6 +402,7 @@ impl System {
             steps: 0,
             accumulated_strain: 0.0,
             external_force: None,
+            guards: Guards::default(),
             pairs: PairList::default(),
             ref_pos: Vec::new(),
             warm: Vec::new(),
@@ -702,25 +713,29 @@ impl System {
 
     // ----- stepping --------------------------------------------------------------------------
 
-    /// Advance one time step. Fails if the step produced non-finite values.
+    /// Advance one time step. If the step produced a non-finite value or tripped a guard (see
+    /// [`System::set_guards`]), it is undone — the system stays at the last good state — and the
+    /// error names the step, the particle or pair, and the quantity.
     pub fn step(&mut self) -> Result<(), CoreError> {
         if self.needs_rebuild() {
             self.rebuild();
         }
         let dt = self.derived.dt;
         let t0 = self.time;
+        let walls_before = self.walls;
+        let last = match self.params.integrator {
+            Integrator::Euler => 0,
+            Integrator::Heun => 1,
+        };
         let mut report = match self.params.integrator {
             Integrator::Euler => {
+                self.walls0 = self.walls.unwrap_or_default();
                 let mut r = if self.stage0_current {
                     self.particle_pass(0, Advance::Euler)
                 } else {
                     self.evaluate_stage(0, Advance::Euler)
                 };
                 r.max_displacement2 = r.max_displacement2.max(self.advance_walls(Advance::Euler));
-                self.commit_springs(Integrator::Euler);
-                // The stage's warm starts become the state's (the old ones are overwritten at
-                // the next evaluation).
-                std::mem::swap(&mut self.warm, &mut self.stage[0].warm);
                 r
             }
             Integrator::Heun => {
@@ -735,11 +750,24 @@ impl System {
                 let wall_d2 = self.advance_walls(Advance::Corrector);
                 r.max_displacement2 = r.max_displacement2.max(wall_d2);
                 r.nonfinite |= r0.nonfinite;
-                self.commit_springs(Integrator::Heun);
-                std::mem::swap(&mut self.warm, &mut self.stage[1].warm);
+                r.max_overlap_ratio = r.max_overlap_ratio.max(r0.max_overlap_ratio);
                 r
             }
         };
+        if !self.walls.is_none_or(|w| w.top_y.is_finite()) {
+            report.nonfinite = true;
+        }
+        if let Some(problem) = self.check_step(&report, last) {
+            self.rollback(t0, walls_before);
+            return Err(CoreError::Numerical(format!(
+                "step {} (t = {t0:.6e}): {problem}",
+                self.steps + 1
+            )));
+        }
+        self.commit_springs(self.params.integrator);
+        // The last stage's warm starts become the state's (the old ones are overwritten at the
+        // next evaluation).
+        std::mem::swap(&mut self.warm, &mut self.stage[last].warm);
         self.time = t0 + dt;
         let g0 = self.drive.shear_rate(t0).abs();
         let g1 = self.drive.shear_rate(t0 + dt).abs();
@@ -750,17 +778,103 @@ impl System {
         self.steps += 1;
         self.counters.steps += 1;
         self.stage0_current = false;
-        if !self.walls.is_none_or(|w| w.top_y.is_finite()) {
-            report.nonfinite = true;
-        }
         self.last_report = report;
-        if report.nonfinite {
-            return Err(CoreError::Numerical(format!(
-                "non-finite force, position or velocity at step {} (t = {})",
-                self.steps, self.time
-            )));
-        }
         Ok(())
+    }
+
+    /// Guards against physically impossible steps (off by default). The step that trips one is
+    /// undone and reported.
+    pub fn set_guards(&mut self, guards: Guards) -> Result<(), CoreError> {
+        if let Some(m) = guards.max_overlap_ratio {
+            if !(m > 0.0 && m.is_finite()) {
+                return Err(CoreError::Parameter {
+                    field: "max_overlap",
+                    value: m,
+                    allowed: "> 0",
+                });
+            }
+        }
+        if let Some((lo, hi)) = guards.gap_range {
+            if !(lo >= 0.0 && hi > lo) {
+                return Err(CoreError::Setup(format!("wall gap range [{lo}, {hi}] is empty")));
+            }
+        }
+        self.guards = guards;
+        Ok(())
+    }
+
+    /// The guards in force.
+    pub fn guards(&self) -> Guards {
+        self.guards
+    }
+
+    /// What is wrong with the step just computed, if anything (the stage buffers and scratch
+    /// still hold its values).
+    fn check_step(&self, report: &PassReport, last: usize) -> Option<String> {
+        let n = self.n_mobile;
+        if report.nonfinite {
+            for p in 0..n {
+                let q = &self.pose[p];
+                if !(q.x.is_finite() && q.y.is_finite() && q.theta.is_finite()) {
+                    return Some(format!("particle {p}: non-finite position"));
+                }
+                let f = &self.scratch[p].force;
+                if !(f.x.is_finite() && f.y.is_finite() && f.theta.is_finite()) {
+                    return Some(format!("particle {p}: non-finite contact force or torque"));
+                }
+                for v in &self.vel {
+                    if !(v[p].x.is_finite() && v[p].y.is_finite() && v[p].theta.is_finite()) {
+                        return Some(format!("particle {p}: non-finite velocity"));
+                    }
+                }
+            }
+            if self.walls.is_some_and(|w| !w.top_y.is_finite()) {
+                return Some("top wall: non-finite position".into());
+            }
+            return Some("non-finite contact force".into());
+        }
+        if let Some(limit) = self.guards.max_overlap_ratio {
+            if report.max_overlap_ratio > limit {
+                let stage = &self.stage[last];
+                let mut worst = (0.0, 0, 0);
+                for k in 0..self.pairs.len() {
+                    if stage.warm[k].in_contact() {
+                        let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
+                        let r = stage.contact[k].overlap / (self.b[i] + self.b[j]);
+                        if r > worst.0 {
+                            worst = (r, i, j);
+                        }
+                    }
+                }
+                let (r, i, j) = worst;
+                let r = r.max(report.max_overlap_ratio);
+                return Some(format!(
+                    "particles {i} and {j} overlap by δn/d = {r:.4} (d = b_i + b_j), above the limit {limit}"
+                ));
+            }
+        }
+        if let (Some((lo, hi)), Some(w)) = (self.guards.gap_range, self.walls) {
+            if !(lo..=hi).contains(&w.top_y) {
+                return Some(format!(
+                    "the top wall ran away: gap h = {:.6e}, outside the allowed [{lo:.4e}, {hi:.4e}]",
+                    w.top_y
+                ));
+            }
+        }
+        None
+    }
+
+    /// Undo the step that started at time `t0`: poses from the start-of-step copies, walls, time.
+    fn rollback(&mut self, t0: f64, walls: Option<WallState>) {
+        let n = self.n_mobile;
+        for p in 0..n {
+            self.pose[p] = self.scratch[p].pose0;
+            self.bodies[p] = body_of(&self.pose[p], self.a[p], self.b[p]);
+        }
+        self.walls = walls;
+        self.place_wall_particles();
+        self.time = t0;
+        self.stage0_current = false;
     }
 
     /// Run `n` steps.
@@ -884,9 +998,7 @@ impl System {
         match advance {
             Advance::None => return 0.0,
             Advance::Predictor | Advance::Euler => {
-                if advance == Advance::Predictor {
-                    self.walls0 = w;
-                }
+                self.walls0 = w;
                 w.top_y += dt * v0.top_vy;
                 w.bottom_offset += dt * v0.bottom_vx;
                 w.top_offset += dt * v0.top_vx;
@@ -1094,6 +1206,7 @@ impl System {
             steps: state.steps,
             accumulated_strain: state.accumulated_strain,
             external_force: None,
+            guards: Guards::default(),
             pairs,
             ref_pos: state.ref_pos,
             warm: state.warm,

@@ -10,8 +10,9 @@
 //! files to the checkpoint and ends byte-identical to an uninterrupted one.
 
 use super::summary::{self, CYCLES_HEADER, HALFCYCLES_HEADER, TIMESERIES_HEADER, finite};
-use crate::core::System;
 use crate::core::preparation::{self, PreparationRecord, Progress as PrepProgress};
+use crate::core::stability::stability;
+use crate::core::{Guards, System};
 use crate::io::state_file::{self, StateFile};
 use crate::io::table::{Cell, CsvTable};
 use crate::measure::asymmetry::{forward_sign, half_cycle_stress};
@@ -67,6 +68,9 @@ struct RunProgress {
     csv_bytes: [u64; 3],
     /// Steps taken since the run started (for throughput).
     run_steps: u64,
+    /// Wall gap at the start of the run (the runaway guard's reference).
+    #[serde(default)]
+    initial_gap: Option<f64>,
 }
 
 /// The sampling plan of a preset.
@@ -379,7 +383,10 @@ impl Runner {
             if self.progress.next_sample > self.plan.last_sample {
                 break;
             }
-            self.system.step().with_context(|| format!("at step {}", self.system.steps()))?;
+            if let Err(e) = self.system.step() {
+                bar.finish_and_clear();
+                return Err(self.fail(e.into()));
+            }
             self.progress.run_steps += 1;
             if last_checkpoint.elapsed() >= every {
                 self.checkpoint()?;
@@ -405,6 +412,67 @@ impl Runner {
         Ok(RunStats { steps: self.progress.run_steps - steps_before, wall_secs: wall, threads })
     }
 
+    /// Arm the step guards of `[run]`: overlaps above `max_overlap`, a wall gap outside
+    /// [h0/r, r h0].
+    fn arm_guards(&mut self) -> Result<()> {
+        let r = &self.preset.run;
+        let gap_range =
+            self.progress.initial_gap.map(|h0| (h0 / r.max_gap_ratio, h0 * r.max_gap_ratio));
+        self.system.set_guards(Guards { max_overlap_ratio: Some(r.max_overlap), gap_range })?;
+        Ok(())
+    }
+
+    /// A step failed: keep what was written (flush the tables, close the observers' files), save
+    /// the last good state to `failed-state.bin`, and say where everything is.
+    fn fail(&mut self, error: anyhow::Error) -> anyhow::Error {
+        let mut notes = Vec::new();
+        if let Err(e) = self.timeseries.sync() {
+            notes.push(format!("timeseries.csv: {e:#}"));
+        }
+        for t in [&self.cycles, &self.halfcycles].into_iter().flatten() {
+            if let Err(e) = t.sync() {
+                notes.push(format!("{e:#}"));
+            }
+        }
+        for o in &mut self.observers {
+            if let Err(e) = o.finish() {
+                notes.push(format!("{e:#}"));
+            }
+        }
+        let path = self.dir.join("failed-state.bin");
+        let saved = state_file::save(
+            &path,
+            &StateFile {
+                state: self.system.to_state(),
+                preparation: self.record.clone(),
+                run: Some(serde_json::to_value(&self.progress).unwrap_or_default()),
+            },
+        );
+        let mut message = format!(
+            "the run stopped: {error:#}.\nThe files written so far are kept in {}",
+            self.dir.display()
+        );
+        match saved {
+            Ok(()) => message.push_str(&format!(
+                "; the last good state (step {}) is in {}",
+                self.system.steps(),
+                path.display()
+            )),
+            Err(e) => message.push_str(&format!("; saving the last good state failed: {e:#}")),
+        }
+        let r = &self.preset.run;
+        message.push_str(&format!(
+            ".\nGuards: run.max_overlap = {}, run.max_gap_ratio = {}. A smaller integrator.dt, a \
+             stiffer contact.stiffness or a gentler drive usually helps; a very soft scene may \
+             need a larger run.max_overlap.",
+            r.max_overlap, r.max_gap_ratio
+        ));
+        for n in notes {
+            message.push_str(&format!("\nalso: {n}"));
+        }
+        anyhow::anyhow!(message)
+    }
+
     fn finish(&mut self, stats: RunStats) -> Result<()> {
         self.checkpoint()?;
         state_file::save(
@@ -417,6 +485,7 @@ impl Runner {
         )?;
         let (steady, relaxation) = summary::analyse(&self.dir, &self.preset)?;
         let n = self.system.n_mobile() as f64;
+        let margin = stability(&self.preset.model_params());
         let summary = json!({
             "preset": self.preset,
             "preparation": self.record,
@@ -430,6 +499,8 @@ impl Runner {
                 "wall_secs": stats.wall_secs,
                 "particle_steps_per_sec": finite(n * stats.steps as f64 / stats.wall_secs),
                 "threads": stats.threads,
+                "stability_margin": margin.margin,
+                "max_stable_dt": margin.max_dt_over_t0,
             },
         });
         state_file::write_atomic(
@@ -534,10 +605,13 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
             forward_sign: 1.0,
             csv_bytes: [0; 3],
             run_steps: 0,
+            initial_gap: None,
         },
         cycle_buffer: Vec::new(),
         observers,
     };
+    runner.progress.initial_gap = runner.system.wall_gap();
+    runner.arm_guards()?;
     runner.checkpoint()?;
     let quiet = req.quiet;
     let stats = super::with_pool(threads, || -> Result<RunStats> {
@@ -631,6 +705,7 @@ pub fn resume(
         cycle_buffer,
         observers,
     };
+    runner.arm_guards()?;
     let stats = super::with_pool(threads, || -> Result<RunStats> {
         let n = rayon::current_num_threads();
         let stats = runner.drive(quiet, n)?;

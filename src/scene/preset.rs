@@ -11,7 +11,8 @@
 //!                presheared_strain, path, compression_stiffness, preshear_stiffness,
 //!                compression_max_time, stage_max_time, settle_max_time (caps, in t0)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
-//! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs
+//! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
+//!                max_overlap (guard on δn/d), max_gap_ratio (guard on the wall gap)
 //! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after
 //! [output]       png, mp4, rrd, frame_every, frames_per_cycle, size, colour, forces, fps
 //! ```
@@ -205,11 +206,21 @@ pub struct RunSection {
     pub time: f64,
     /// Wall-clock seconds between checkpoints.
     pub checkpoint_secs: f64,
+    /// Guard: the run stops if any contact overlaps by more than this δn/d (d = b_i + b_j).
+    pub max_overlap: f64,
+    /// Guard: the run stops if the wall gap leaves [h0/r, r h0] (h0 at the start of the run).
+    pub max_gap_ratio: f64,
 }
 
 impl Default for RunSection {
     fn default() -> Self {
-        RunSection { strain: 20.0, time: 100.0, checkpoint_secs: 60.0 }
+        RunSection {
+            strain: 20.0,
+            time: 100.0,
+            checkpoint_secs: 60.0,
+            max_overlap: 0.05,
+            max_gap_ratio: 2.0,
+        }
     }
 }
 
@@ -435,6 +446,13 @@ impl Preset {
             require(r.strain > 0.0, "run.strain", r.strain, "> 0 (accumulated strain)")?;
         }
         require(r.checkpoint_secs > 0.0, "run.checkpoint_secs", r.checkpoint_secs, "> 0")?;
+        require(
+            r.max_overlap > 0.0 && r.max_overlap <= 1.0,
+            "run.max_overlap",
+            r.max_overlap,
+            "0 < δn/d ≤ 1",
+        )?;
+        require(r.max_gap_ratio > 1.0, "run.max_gap_ratio", r.max_gap_ratio, "> 1")?;
         let m = &self.measure;
         if m.samples_per_cycle < 4 {
             return Err(invalid(
