@@ -290,3 +290,34 @@ fn time_steps_just_below_and_just_above_the_estimated_limit() {
     );
     assert!(s.positions().iter().all(|q| q.x.is_finite() && q.y.is_finite()));
 }
+
+/// How conservative the estimate is: the factor beyond the estimated limit at which sheared
+/// packings actually blow up (for docs/STABILITY.md; run with `cargo test --release --test
+/// stability -- --ignored --nocapture`).
+#[test]
+#[ignore = "a measurement for docs/STABILITY.md, not a check"]
+fn measured_blow_up_beyond_the_estimated_limit() {
+    for (alpha, friction) in [(1.0, 0.4), (3.0, 0.0), (3.0, 0.4), (10.0, 0.4)] {
+        let s0 = prepared_packing(100, alpha, friction, 1e3, 11);
+        let limit = stability(s0.params()).max_dt_over_t0;
+        let mut first_failure = None;
+        for factor in [1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 6.0, 8.0] {
+            let mut s = System::from_state(s0.to_state()).unwrap();
+            let p = ModelParams { dt_over_t0: factor * limit, ..s.params().clone() };
+            s.set_params(p).unwrap();
+            s.set_guards(Guards { max_overlap_ratio: Some(MAX_OVERLAP), gap_range: None }).unwrap();
+            s.set_drive(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 }).unwrap();
+            if let Err(e) = s.run(3000) {
+                first_failure = Some((factor, e.to_string()));
+                break;
+            }
+        }
+        match &first_failure {
+            Some((f, e)) => eprintln!(
+                "α = {alpha}, μp = {friction}: estimated limit δt = {limit:.4} t0; first failure at {f}× ({e})"
+            ),
+            None => eprintln!("α = {alpha}, μp = {friction}: limit {limit:.4} t0; stable up to 8×"),
+        }
+        assert!(first_failure.is_none_or(|(f, _)| f > 1.0), "the estimate is not conservative");
+    }
+}

@@ -54,6 +54,64 @@ pub struct BenchArgs {
     /// Where prepared packings are cached.
     #[arg(long, default_value = ".arrest-cache")]
     pub cache: PathBuf,
+    /// Benchmark rendering instead of stepping: frame sizes WxH (e.g. 1280x720,1920x1080). Each
+    /// case renders `--frames` frames of the packing off-screen (with readback), then renders
+    /// and encodes them to an H.264 MP4 through ffmpeg, and reports frames/s of both.
+    #[cfg(feature = "render")]
+    #[arg(long, value_delimiter = ',', value_name = "WxH")]
+    pub render: Vec<String>,
+    /// Frames per rendering case.
+    #[cfg(feature = "render")]
+    #[arg(long, default_value_t = 120)]
+    pub frames: u32,
+}
+
+/// Frames/s of off-screen rendering (with readback) and of rendering + MP4 encoding.
+#[cfg(feature = "render")]
+fn render_case(
+    args: &BenchArgs,
+    n: usize,
+    alpha: f64,
+    mu: f64,
+    size: &str,
+) -> Result<serde_json::Value> {
+    use crate::measure::frame::{CaptureOptions, FrameInfo, FrameSnapshot};
+    use crate::render::{ColourMode, SceneStyle, offscreen::Offscreen};
+    let (w, h) = crate::scene::preset::parse_size(size)
+        .map_err(|e| UsageError(format!("--render {size}: {e}")))?;
+    let mut system = packing(args, n, alpha, mu)?;
+    let info = FrameInfo { label: format!("N = {n}"), friction: mu, ..FrameInfo::default() };
+    let frame =
+        FrameSnapshot::capture(&mut system, CaptureOptions { contacts: true, forces: false }, info);
+    let style = SceneStyle { colour: ColourMode::Orientation, forces: false };
+    let mut off = Offscreen::new([w, h])?;
+    off.render(&[(&frame, style)])?; // warm-up (pipelines, glyph atlas)
+    let frames = args.frames.max(1);
+    let start = Instant::now();
+    for _ in 0..frames {
+        off.render(&[(&frame, style)])?;
+    }
+    let render_secs = start.elapsed().as_secs_f64();
+    let movie =
+        std::env::temp_dir().join(format!("arrest-bench-{}-{n}-{w}x{h}.mp4", std::process::id()));
+    let mut writer = crate::io::mp4::Mp4Writer::start(&movie, [w, h], 30)?;
+    let start = Instant::now();
+    for _ in 0..frames {
+        let rgba = off.render(&[(&frame, style)])?;
+        writer.write_frame(rgba)?;
+    }
+    writer.finish()?;
+    let encode_secs = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_file(&movie);
+    Ok(json!({
+        "particles": n,
+        "aspect_ratio": alpha,
+        "size": format!("{w}x{h}"),
+        "frames": frames,
+        "adapter": off.adapter(),
+        "render_fps": frames as f64 / render_secs,
+        "render_encode_fps": frames as f64 / encode_secs,
+    }))
 }
 
 /// Steps of oscillatory shear run before timing starts.
@@ -193,6 +251,18 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     if args.steps == 0 {
         return Err(UsageError("--steps must be at least 1".into()).into());
+    }
+    #[cfg(feature = "render")]
+    if !args.render.is_empty() {
+        for &n in &args.particles {
+            for size in &args.render {
+                println!(
+                    "{}",
+                    render_case(&args, n, args.aspect_ratio[0], args.friction[0], size)?
+                );
+            }
+        }
+        return Ok(());
     }
     for &n in &args.particles {
         for &alpha in &args.aspect_ratio {

@@ -2,7 +2,9 @@
 //! module and returns `anyhow::Result`; `main` turns errors into a one-line message and an exit
 //! code (2 for bad input, 1 for failures while running).
 
+pub mod accuracy;
 pub mod bench;
+pub mod compare;
 #[cfg(feature = "render")]
 pub mod demo;
 pub mod run;
@@ -34,6 +36,11 @@ pub enum Command {
     Presets(run::PresetsArgs),
     /// Time oscillatory shear of a dense packing and print one JSON object per case.
     Bench(bench::BenchArgs),
+    /// Work-precision study of a scene: error against run time for Heun and Euler over δt and
+    /// k_n/P (writes accuracy.csv, accuracy.json, accuracy.png/svg).
+    Accuracy(accuracy::AccuracyArgs),
+    /// Steady values of finished runs side by side: a Markdown table and a figure against J.
+    Compare(compare::CompareArgs),
     /// Render a saved state to a PNG.
     #[cfg(feature = "render")]
     Snapshot(snapshot::SnapshotArgs),
@@ -59,6 +66,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(args) => run::run(args),
         Command::Presets(args) => presets_cmd(args),
         Command::Bench(args) => bench::run(args),
+        Command::Accuracy(args) => accuracy::run(args),
+        Command::Compare(args) => compare::run(args),
         #[cfg(feature = "render")]
         Command::Snapshot(args) => snapshot::run(args),
     }

@@ -785,19 +785,15 @@ impl System {
     /// Guards against physically impossible steps (off by default). The step that trips one is
     /// undone and reported.
     pub fn set_guards(&mut self, guards: Guards) -> Result<(), CoreError> {
-        if let Some(m) = guards.max_overlap_ratio {
-            if !(m > 0.0 && m.is_finite()) {
-                return Err(CoreError::Parameter {
-                    field: "max_overlap",
-                    value: m,
-                    allowed: "> 0",
-                });
-            }
+        if let Some(m) = guards.max_overlap_ratio
+            && !(m > 0.0 && m.is_finite())
+        {
+            return Err(CoreError::Parameter { field: "max_overlap", value: m, allowed: "> 0" });
         }
-        if let Some((lo, hi)) = guards.gap_range {
-            if !(lo >= 0.0 && hi > lo) {
-                return Err(CoreError::Setup(format!("wall gap range [{lo}, {hi}] is empty")));
-            }
+        if let Some((lo, hi)) = guards.gap_range
+            && !(lo >= 0.0 && hi > lo)
+        {
+            return Err(CoreError::Setup(format!("wall gap range [{lo}, {hi}] is empty")));
         }
         self.guards = guards;
         Ok(())
@@ -833,33 +829,33 @@ impl System {
             }
             return Some("non-finite contact force".into());
         }
-        if let Some(limit) = self.guards.max_overlap_ratio {
-            if report.max_overlap_ratio > limit {
-                let stage = &self.stage[last];
-                let mut worst = (0.0, 0, 0);
-                for k in 0..self.pairs.len() {
-                    if stage.warm[k].in_contact() {
-                        let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
-                        let r = stage.contact[k].overlap / (self.b[i] + self.b[j]);
-                        if r > worst.0 {
-                            worst = (r, i, j);
-                        }
+        if let Some(limit) = self.guards.max_overlap_ratio
+            && report.max_overlap_ratio > limit
+        {
+            let stage = &self.stage[last];
+            let mut worst = (0.0, 0, 0);
+            for k in 0..self.pairs.len() {
+                if stage.warm[k].in_contact() {
+                    let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
+                    let r = stage.contact[k].overlap / (self.b[i] + self.b[j]);
+                    if r > worst.0 {
+                        worst = (r, i, j);
                     }
                 }
-                let (r, i, j) = worst;
-                let r = r.max(report.max_overlap_ratio);
-                return Some(format!(
-                    "particles {i} and {j} overlap by δn/d = {r:.4} (d = b_i + b_j), above the limit {limit}"
-                ));
             }
+            let (r, i, j) = worst;
+            let r = r.max(report.max_overlap_ratio);
+            return Some(format!(
+                "particles {i} and {j} overlap by δn/d = {r:.4} (d = b_i + b_j), above the limit {limit}"
+            ));
         }
-        if let (Some((lo, hi)), Some(w)) = (self.guards.gap_range, self.walls) {
-            if !(lo..=hi).contains(&w.top_y) {
-                return Some(format!(
-                    "the top wall ran away: gap h = {:.6e}, outside the allowed [{lo:.4e}, {hi:.4e}]",
-                    w.top_y
-                ));
-            }
+        if let (Some((lo, hi)), Some(w)) = (self.guards.gap_range, self.walls)
+            && !(lo..=hi).contains(&w.top_y)
+        {
+            return Some(format!(
+                "the top wall ran away: gap h = {:.6e}, outside the allowed [{lo:.4e}, {hi:.4e}]",
+                w.top_y
+            ));
         }
         None
     }

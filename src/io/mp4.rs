@@ -2,11 +2,20 @@
 //! its stdin one by one, so no frame store is kept in memory. The movie is written under a
 //! temporary name and renamed when the encoder has finished, so a killed run never leaves a
 //! truncated file under the final name.
+//!
+//! Frames go to ffmpeg from a feeder thread through a two-frame queue (buffers are recycled, so
+//! nothing is allocated per frame after the first three): rendering the next frame overlaps
+//! encoding this one.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, SyncSender, channel, sync_channel};
+use std::thread::JoinHandle;
+
+/// Frames queued between the renderer and the encoder.
+const QUEUE_FRAMES: usize = 2;
 
 /// Check that an H.264-capable ffmpeg is on PATH (before a run starts).
 pub fn check_encoder() -> Result<()> {
@@ -27,7 +36,9 @@ pub fn check_encoder() -> Result<()> {
 /// A movie being encoded.
 pub struct Mp4Writer {
     child: Child,
-    stdin: Option<ChildStdin>,
+    frames_tx: Option<SyncSender<Vec<u8>>>,
+    recycled: Receiver<Vec<u8>>,
+    feeder: Option<JoinHandle<Result<()>>>,
     path: PathBuf,
     partial: PathBuf,
     size: [u32; 2],
@@ -59,7 +70,7 @@ impl Mp4Writer {
                 "rgba",
             ])
             .args(["-s", &format!("{}x{}", size[0], size[1]), "-r", &fps.to_string(), "-i", "-"])
-            .args(["-c:v", "libx264", "-preset", "veryfast", "-crf", "20", "-pix_fmt", "yuv420p"])
+            .args(["-c:v", "libx264", "-preset", "superfast", "-crf", "20", "-pix_fmt", "yuv420p"])
             .args(["-movflags", "+faststart"])
             .arg(&partial)
             .stdin(Stdio::piped())
@@ -67,8 +78,39 @@ impl Mp4Writer {
             .stderr(Stdio::piped())
             .spawn()
             .context("starting ffmpeg")?;
-        let stdin = child.stdin.take();
-        Ok(Mp4Writer { child, stdin, path: path.to_path_buf(), partial, size, frames: 0 })
+        let mut stdin = child.stdin.take().context("ffmpeg has no stdin")?;
+        let (frames_tx, frames_rx) = sync_channel::<Vec<u8>>(QUEUE_FRAMES);
+        let (recycle_tx, recycled) = channel();
+        let feeder = std::thread::Builder::new()
+            .name("mp4 feeder".into())
+            .spawn(move || -> Result<()> {
+                for frame in frames_rx {
+                    stdin.write_all(&frame).context("sending a frame to ffmpeg (did it exit?)")?;
+                    let _ = recycle_tx.send(frame);
+                }
+                Ok(())
+            })
+            .context("starting the encoder thread")?;
+        Ok(Mp4Writer {
+            child,
+            frames_tx: Some(frames_tx),
+            recycled,
+            feeder: Some(feeder),
+            path: path.to_path_buf(),
+            partial,
+            size,
+            frames: 0,
+        })
+    }
+
+    /// The feeder's error, after it stopped.
+    fn feeder_error(&mut self) -> anyhow::Error {
+        self.frames_tx = None;
+        match self.feeder.take().map(|h| h.join()) {
+            Some(Ok(Err(e))) => e,
+            Some(Err(_)) => anyhow!("the encoder thread panicked"),
+            _ => anyhow!("the encoder thread stopped"),
+        }
     }
 
     /// Append one RGBA8 frame.
@@ -77,8 +119,13 @@ impl Mp4Writer {
         if rgba.len() != expected {
             bail!("frame has {} bytes, expected {expected}", rgba.len());
         }
-        let stdin = self.stdin.as_mut().context("the encoder is closed")?;
-        stdin.write_all(rgba).context("sending a frame to ffmpeg (did it exit?)")?;
+        let mut buffer = self.recycled.try_recv().unwrap_or_default();
+        buffer.clear();
+        buffer.extend_from_slice(rgba);
+        let sent = self.frames_tx.as_ref().context("the encoder is closed")?.send(buffer);
+        if sent.is_err() {
+            return Err(self.feeder_error());
+        }
         self.frames += 1;
         Ok(())
     }
@@ -90,9 +137,15 @@ impl Mp4Writer {
 
     /// Close the stream, wait for ffmpeg and move the movie into place.
     pub fn finish(self) -> Result<PathBuf> {
-        let Mp4Writer { child, stdin, path, partial, .. } = self;
-        drop(stdin);
+        let Mp4Writer { child, frames_tx, feeder, path, partial, .. } = self;
+        drop(frames_tx);
+        let fed = match feeder.map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(anyhow!("the encoder thread panicked")),
+            None => Ok(()),
+        };
         let out = child.wait_with_output()?;
+        fed?;
         if !out.status.success() {
             bail!("ffmpeg failed: {}", String::from_utf8_lossy(&out.stderr).trim());
         }

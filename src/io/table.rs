@@ -15,6 +15,8 @@ pub enum Cell {
     Int(u64),
     /// A float (empty field if not finite).
     Float(f64),
+    /// A word (no commas or quotes).
+    Text(&'static str),
 }
 
 /// A CSV file being appended to.
@@ -84,6 +86,7 @@ impl CsvTable {
                 Cell::Int(v) => line.push_str(&v.to_string()),
                 Cell::Float(v) if v.is_finite() => line.push_str(&v.to_string()),
                 Cell::Float(_) => {}
+                Cell::Text(v) => line.push_str(v),
             }
         }
         line.push('\n');
