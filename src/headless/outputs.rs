@@ -209,7 +209,10 @@ pub struct FrameSink {
     mp4: Option<crate::io::mp4::Mp4Writer>,
     #[cfg(feature = "rrd")]
     rrd: Option<crate::io::rrd::RrdRecorder>,
+    // Read by the renderer and the recording; a build with neither has no use for them.
+    #[cfg_attr(not(any(feature = "render", feature = "rrd")), allow(dead_code))]
     style: SceneStyle,
+    #[cfg_attr(not(any(feature = "render", feature = "rrd")), allow(dead_code))]
     map: OrientationMap,
     frames: u64,
 }
