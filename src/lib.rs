@@ -6,3 +6,5 @@ pub mod io;
 pub mod measure;
 pub mod render;
 pub mod scene;
+#[cfg(feature = "gui")]
+pub mod viewer;

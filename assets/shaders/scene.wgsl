@@ -7,10 +7,22 @@ struct Globals {
     offset: vec2<f32>,
     pixel: f32,
     outline_px: f32,
-    _pad: vec2<f32>,
+    // 1: the target is not sRGB, so encode the output here.
+    encode_srgb: f32,
+    _pad: f32,
 };
 
 @group(0) @binding(0) var<uniform> g: Globals;
+
+fn encode(rgb: vec3<f32>) -> vec3<f32> {
+    if (g.encode_srgb < 0.5) {
+        return rgb;
+    }
+    let c = clamp(rgb, vec3<f32>(0.0), vec3<f32>(1.0));
+    let lo = c * 12.92;
+    let hi = 1.055 * pow(c, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return select(hi, lo, c <= vec3<f32>(0.0031308));
+}
 
 struct EllipseIn {
     @location(0) center: vec2<f32>,
@@ -59,7 +71,7 @@ fn fs_ellipse(v: EllipseOut) -> @location(0) vec4<f32> {
     let inner = clamp(-dist_px - g.outline_px + 0.5, 0.0, 1.0);
     let outline = vec3<f32>(v.color.rgb * 0.25);
     let rgb = mix(outline, v.color.rgb, inner);
-    return vec4<f32>(rgb, v.color.a * coverage);
+    return vec4<f32>(encode(rgb), v.color.a * coverage);
 }
 
 struct LineIn {
@@ -97,5 +109,5 @@ fn vs_line(@builtin(vertex_index) vi: u32, l: LineIn) -> LineOut {
 @fragment
 fn fs_line(v: LineOut) -> @location(0) vec4<f32> {
     let coverage = clamp(v.half_px + 0.5 - abs(v.across_px), 0.0, 1.0);
-    return vec4<f32>(v.color.rgb, v.color.a * coverage);
+    return vec4<f32>(encode(v.color.rgb), v.color.a * coverage);
 }

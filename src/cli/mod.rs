@@ -8,6 +8,8 @@ pub mod demo;
 pub mod run;
 #[cfg(feature = "render")]
 pub mod snapshot;
+#[cfg(feature = "gui")]
+pub mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -37,6 +39,10 @@ pub enum Command {
     /// Render a saved state to a PNG.
     #[cfg(feature = "render")]
     Snapshot(snapshot::SnapshotArgs),
+    /// The interactive viewer: live orientational arrest with γ0 and μp on sliders (no preset:
+    /// frictionless vs frictional side by side).
+    #[cfg(feature = "gui")]
+    View(view::ViewArgs),
 }
 
 /// A user input error: reported with exit code 2.
@@ -61,6 +67,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         #[cfg(feature = "render")]
         Command::Snapshot(args) => snapshot::run(args),
+        #[cfg(feature = "gui")]
+        Command::View(args) => view::run(args),
     }
 }
 

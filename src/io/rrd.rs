@@ -36,7 +36,8 @@ pub fn sample_series(s: &Sample) -> [(&'static str, f64); 10] {
     ]
 }
 
-/// A recording being written.
+/// A recording being written (clones write to the same recording).
+#[derive(Clone, Debug)]
 pub struct RrdRecorder {
     rec: RecordingStream,
 }

@@ -37,6 +37,38 @@ impl PixelRect {
     }
 }
 
+/// A pan and zoom of a scene's viewport: the viewport shows the world box shrunk `zoom` times
+/// (≥ 1 zooms in) around `center` (world units). The viewport itself does not move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// Magnification (1: the whole box).
+    pub zoom: f32,
+    /// World point at the viewport's centre.
+    pub center: [f32; 2],
+}
+
+impl Camera {
+    /// The whole box of `frame`.
+    pub fn whole(frame: &FrameSnapshot) -> Camera {
+        Camera { zoom: 1.0, center: [0.5 * frame.lx, 0.5 * (frame.y_range[0] + frame.y_range[1])] }
+    }
+
+    /// The world rectangle shown: ([x_min, x_max], [y_min, y_max]).
+    pub fn window(&self, frame: &FrameSnapshot) -> ([f32; 2], [f32; 2]) {
+        let hw = 0.5 * frame.lx / self.zoom;
+        let hh = 0.5 * (frame.y_range[1] - frame.y_range[0]) / self.zoom;
+        ([self.center[0] - hw, self.center[0] + hw], [self.center[1] - hh, self.center[1] + hh])
+    }
+
+    /// World point under pixel `(px, py)` of a viewport `view` (pixels, y down).
+    pub fn world_at(&self, frame: &FrameSnapshot, view: PixelRect, px: f32, py: f32) -> [f32; 2] {
+        let ([x0, x1], [y0, y1]) = self.window(frame);
+        let u = (px - view.x) / view.w.max(1.0);
+        let v = (py - view.y) / view.h.max(1.0);
+        [x0 + u * (x1 - x0), y1 - v * (y1 - y0)]
+    }
+}
+
 /// World box of a frame: x ∈ [0, L_x], y ∈ y_range.
 pub fn world_aspect(frame: &FrameSnapshot) -> f32 {
     frame.lx / (frame.y_range[1] - frame.y_range[0]).max(1e-6)
@@ -49,7 +81,9 @@ struct Globals {
     offset: [f32; 2],
     pixel: f32,
     outline_px: f32,
-    _pad: [f32; 2],
+    /// 1 when the target is not sRGB and the shader must encode its output itself.
+    encode_srgb: f32,
+    _pad: f32,
 }
 
 #[repr(C)]
@@ -96,6 +130,7 @@ pub struct SceneRenderer {
     layout: wgpu::BindGroupLayout,
     scenes: Vec<SceneGpu>,
     map: OrientationMap,
+    encode_srgb: bool,
 }
 
 fn instance_buffer(device: &wgpu::Device, label: &str, bytes: usize) -> wgpu::Buffer {
@@ -108,7 +143,8 @@ fn instance_buffer(device: &wgpu::Device, label: &str, bytes: usize) -> wgpu::Bu
 }
 
 impl SceneRenderer {
-    /// Pipelines for a colour target of `format` (an sRGB format gives correct colours).
+    /// Pipelines for a colour target of `format`. Shaders compute linear light: an sRGB format
+    /// encodes it in hardware; for other formats (eframe's window surfaces) the shader does.
     pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
         let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("arrest scene"),
@@ -187,6 +223,7 @@ impl SceneRenderer {
             layout,
             scenes: Vec::new(),
             map: OrientationMap::new(),
+            encode_srgb: !format.is_srgb(),
         }
     }
 
@@ -202,6 +239,19 @@ impl SceneRenderer {
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         scenes: &[(&FrameSnapshot, PixelRect, SceneStyle)],
+        target: [u32; 2],
+    ) {
+        self.prepare_with_cameras(device, queue, scenes, &[], target);
+    }
+
+    /// [`SceneRenderer::prepare`] with a pan and zoom per scene (`cameras[k]` for scene k; the
+    /// whole box where there is none).
+    pub fn prepare_with_cameras(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        scenes: &[(&FrameSnapshot, PixelRect, SceneStyle)],
+        cameras: &[Camera],
         target: [u32; 2],
     ) {
         while self.scenes.len() < scenes.len() {
@@ -236,12 +286,28 @@ impl SceneRenderer {
             let view = clamp_rect(*rect, target);
             let world_w = frame.lx;
             let world_h = frame.y_range[1] - frame.y_range[0];
-            let globals = Globals {
-                scale: [2.0 / world_w, 2.0 / world_h],
-                offset: [-1.0, -1.0 - 2.0 * frame.y_range[0] / world_h],
-                pixel: world_w / view.w.max(1.0),
-                outline_px: OUTLINE_PX,
-                _pad: [0.0; 2],
+            let encode_srgb = if self.encode_srgb { 1.0 } else { 0.0 };
+            let globals = match cameras.get(k) {
+                None => Globals {
+                    scale: [2.0 / world_w, 2.0 / world_h],
+                    offset: [-1.0, -1.0 - 2.0 * frame.y_range[0] / world_h],
+                    pixel: world_w / view.w.max(1.0),
+                    outline_px: OUTLINE_PX,
+                    encode_srgb,
+                    _pad: 0.0,
+                },
+                Some(cam) => {
+                    let z = cam.zoom.max(1e-3);
+                    let scale = [2.0 * z / world_w, 2.0 * z / world_h];
+                    Globals {
+                        scale,
+                        offset: [-cam.center[0] * scale[0], -cam.center[1] * scale[1]],
+                        pixel: world_w / (z * view.w.max(1.0)),
+                        outline_px: OUTLINE_PX,
+                        encode_srgb,
+                        _pad: 0.0,
+                    }
+                }
             };
             let gpu = &mut self.scenes[k];
             queue.write_buffer(&gpu.globals, 0, bytemuck::bytes_of(&globals));

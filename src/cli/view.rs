@@ -1,0 +1,27 @@
+//! `arrest view [PRESET]`: the interactive viewer (see [`crate::viewer`]).
+
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Options of `arrest view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// A built-in preset (`arrest presets` lists them); none opens the frictionless vs
+    /// frictional comparison.
+    pub preset: Option<String>,
+    /// Directory caching prepared packings.
+    #[arg(long, default_value = ".arrest-cache")]
+    pub cache: PathBuf,
+    /// Prepare every packing afresh (no cache).
+    #[arg(long)]
+    pub no_cache: bool,
+}
+
+/// Run `arrest view`.
+pub fn run(args: ViewArgs) -> Result<()> {
+    crate::viewer::run(crate::viewer::ViewOptions {
+        preset: args.preset,
+        cache: (!args.no_cache).then_some(args.cache),
+    })
+}

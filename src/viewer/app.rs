@@ -1,0 +1,408 @@
+//! The viewer's state and its eframe app. [`ViewerState`] holds what the user set (plain
+//! values) and the simulations (worker handles and their newest snapshots); [`ViewerApp`] owns
+//! the UI-side resources (recorder thread, canvas view, test hook) and lays the window out:
+//! controls on the left, plots at the bottom, the scenes in the middle.
+
+use super::canvas::{self, CanvasScene, Hover, View};
+use super::panels;
+use super::protocol::{Command, Snapshot, Speed, WorkerStatus, next_free_path};
+use super::recorder::Recorder;
+use super::test_hook::TestHook;
+use super::worker::{WorkerConfig, WorkerHandle};
+use crate::headless::demo::{SCENES, demo_presets};
+use crate::render::colormap::OrientationMap;
+use crate::render::{ColourMode, SceneStyle};
+use crate::scene::Preset;
+use crate::scene::builtin::builtin;
+use crate::scene::preset::PreparationKind;
+use anyhow::{Context, Result, anyhow};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The name of the comparison in the preset picker.
+pub const COMPARISON: &str = "comparison (demo: μp = 0 vs 0.4)";
+
+/// What the viewer shows.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Scene {
+    /// Two simulations differing in μp, side by side.
+    Comparison,
+    /// One preset.
+    Single(String),
+}
+
+/// What the user set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Controls {
+    /// γ0 (all simulations).
+    pub strain_amplitude: f64,
+    /// μp per simulation.
+    pub friction: Vec<f64>,
+    /// J' (all simulations).
+    pub viscous_number: f64,
+    /// Preparation used by reset.
+    pub preparation: PreparationKind,
+    /// Steps per frame; None: as fast as possible.
+    pub steps_per_frame: Option<u32>,
+    /// Colouring.
+    pub colour: ColourMode,
+    /// Draw the force network.
+    pub forces: bool,
+    /// Paused.
+    pub paused: bool,
+}
+
+/// One simulation: its worker and what it last published.
+pub struct Sim {
+    /// Label above the scene.
+    pub label: String,
+    /// The worker.
+    pub worker: WorkerHandle,
+    /// Newest snapshot.
+    pub latest: Option<Snapshot>,
+    /// Snapshots received.
+    pub received: u64,
+}
+
+/// The application state, apart from the UI resources.
+pub struct ViewerState {
+    /// What is shown.
+    pub scene: Scene,
+    /// What the user set.
+    pub controls: Controls,
+    /// The simulations.
+    pub sims: Vec<Sim>,
+    /// Cache of prepared states.
+    pub cache: Option<PathBuf>,
+    /// Status messages (newest last).
+    pub messages: Vec<String>,
+    repaint: egui::Context,
+}
+
+fn load_builtin(name: &str) -> Result<Preset> {
+    let text = builtin(name).with_context(|| format!("no built-in preset named {name}"))?;
+    Preset::from_toml(text, &[]).map_err(|e| anyhow!("preset {name}: {e}"))
+}
+
+impl ViewerState {
+    /// Start the simulations of `scene`.
+    pub fn new(scene: Scene, cache: Option<PathBuf>, repaint: egui::Context) -> Result<Self> {
+        let mut state = ViewerState {
+            scene: scene.clone(),
+            controls: Controls {
+                strain_amplitude: 0.1,
+                friction: vec![],
+                viscous_number: 0.1,
+                preparation: PreparationKind::Presheared,
+                steps_per_frame: None,
+                colour: ColourMode::Orientation,
+                forces: false,
+                paused: false,
+            },
+            sims: Vec::new(),
+            cache,
+            messages: Vec::new(),
+            repaint,
+        };
+        state.load(scene)?;
+        Ok(state)
+    }
+
+    fn presets_of(scene: &Scene) -> Result<Vec<(String, Preset)>> {
+        Ok(match scene {
+            Scene::Comparison => {
+                let presets = demo_presets(&[])?;
+                SCENES
+                    .iter()
+                    .zip(presets)
+                    .map(|((_, label, _), p)| (label.to_string(), p))
+                    .collect()
+            }
+            Scene::Single(name) => {
+                let p = load_builtin(name)?;
+                vec![(format!("{} — μp = {}", p.name, p.particles.friction), p)]
+            }
+        })
+    }
+
+    /// Replace the simulations by those of `scene`.
+    pub fn load(&mut self, scene: Scene) -> Result<()> {
+        let presets = Self::presets_of(&scene)?;
+        let first = &presets[0].1;
+        self.controls.strain_amplitude = first.drive.strain_amplitude;
+        self.controls.viscous_number = first.drive.viscous_number;
+        self.controls.preparation = match first.preparation.kind {
+            PreparationKind::Random => PreparationKind::Random,
+            _ => PreparationKind::Presheared,
+        };
+        self.controls.friction = presets.iter().map(|(_, p)| p.particles.friction).collect();
+        let reuse = self.sims.len() == 1
+            && presets.len() == 1
+            && matches!(self.scene, Scene::Single(_))
+            && matches!(scene, Scene::Single(_));
+        if reuse {
+            // One simulation to another: reuse the worker.
+            for (sim, (label, p)) in self.sims.iter_mut().zip(presets) {
+                sim.label = label;
+                sim.latest = None;
+                sim.worker.send(Command::LoadPreset(Box::new(p)));
+            }
+        } else {
+            self.sims.clear();
+            let threads = (std::thread::available_parallelism().map_or(1, |n| n.get())
+                / presets.len())
+            .max(1);
+            for (label, preset) in presets {
+                let ctx = self.repaint.clone();
+                let config = WorkerConfig {
+                    cache: self.cache.clone(),
+                    threads,
+                    paused: self.controls.paused,
+                    speed: self.speed(),
+                    ..WorkerConfig::new(preset, label.clone())
+                };
+                let worker = WorkerHandle::spawn(config, move || ctx.request_repaint())?;
+                self.sims.push(Sim { label, worker, latest: None, received: 0 });
+            }
+        }
+        self.scene = scene;
+        if self.controls.forces {
+            self.broadcast(Command::SetForces(true));
+        }
+        Ok(())
+    }
+
+    /// The speed the controls ask for.
+    pub fn speed(&self) -> Speed {
+        match self.controls.steps_per_frame {
+            Some(n) => Speed::StepsPerFrame(n.max(1)),
+            None => Speed::Fastest,
+        }
+    }
+
+    /// Send a command to every simulation.
+    pub fn broadcast(&self, command: Command) {
+        for sim in &self.sims {
+            sim.worker.send(command.clone());
+        }
+    }
+
+    /// Take the workers' newest snapshots; true if any came.
+    pub fn poll(&mut self) -> bool {
+        let mut any = false;
+        for sim in &mut self.sims {
+            if let Some(s) = sim.worker.latest() {
+                // Keep the last picture while a new packing is being prepared.
+                let keep = s.frame.is_none() && sim.latest.is_some();
+                let frame =
+                    if keep { sim.latest.as_ref().and_then(|l| l.frame.clone()) } else { None };
+                let mut s = s;
+                if keep {
+                    s.frame = frame;
+                }
+                sim.latest = Some(s);
+                sim.received += 1;
+                any = true;
+            }
+        }
+        any
+    }
+
+    /// The drawing style the controls ask for.
+    pub fn style(&self) -> SceneStyle {
+        SceneStyle { colour: self.controls.colour, forces: self.controls.forces }
+    }
+
+    /// The frames of all simulations, if each has one.
+    pub fn frames(&self) -> Option<Vec<Arc<crate::measure::frame::FrameSnapshot>>> {
+        self.sims.iter().map(|s| s.latest.as_ref().and_then(|l| l.frame.clone())).collect()
+    }
+
+    /// Whether any simulation is preparing.
+    pub fn preparing(&self) -> Option<(String, f64)> {
+        self.sims.iter().find_map(|s| match s.latest.as_ref().map(|l| &l.status) {
+            Some(WorkerStatus::Preparing { label, fraction }) => Some((label.clone(), *fraction)),
+            None => Some(("starting".into(), 0.0)),
+            _ => None,
+        })
+    }
+
+    /// Add a status message.
+    pub fn say(&mut self, m: impl Into<String>) {
+        self.messages.push(m.into());
+        if self.messages.len() > 6 {
+            self.messages.remove(0);
+        }
+    }
+
+    /// Start or stop the Rerun recording of all simulations.
+    #[cfg(feature = "rrd")]
+    pub fn toggle_rrd(&mut self) {
+        let recording =
+            self.sims.iter().any(|s| s.latest.as_ref().is_some_and(|l| l.recording_rrd));
+        if recording {
+            self.broadcast(Command::StopRrd);
+            self.say("stopped the .rrd recording");
+            return;
+        }
+        let path = next_free_path("recording", "rrd");
+        match crate::io::rrd::RrdRecorder::save(&path, "arrest-view") {
+            Ok(rec) => {
+                let names = if self.sims.len() > 1 {
+                    SCENES.iter().map(|(n, _, _)| format!("{n}/")).collect()
+                } else {
+                    vec![String::new()]
+                };
+                for (sim, prefix) in self.sims.iter().zip(names) {
+                    sim.worker.send(Command::StartRrd { recorder: rec.clone(), prefix });
+                }
+                self.say(format!("recording to {}", path.display()));
+            }
+            Err(e) => self.say(format!("error: {e:#}")),
+        }
+    }
+}
+
+/// The eframe app.
+pub struct ViewerApp {
+    /// State.
+    pub state: ViewerState,
+    recorder: Option<Recorder>,
+    view: View,
+    map: OrientationMap,
+    hover: Option<Hover>,
+    last_movie_frame: Instant,
+    test: Option<TestHook>,
+}
+
+impl ViewerApp {
+    /// The app, with its simulations started.
+    pub fn new(
+        cc: &eframe::CreationContext<'_>,
+        scene: Scene,
+        cache: Option<PathBuf>,
+        test: Option<TestHook>,
+    ) -> Result<ViewerApp> {
+        let render_state = cc
+            .wgpu_render_state
+            .as_ref()
+            .context("eframe started without the wgpu renderer (the viewer draws through wgpu)")?;
+        canvas::install_renderer(render_state);
+        let state = ViewerState::new(scene, cache, cc.egui_ctx.clone())?;
+        let ctx = cc.egui_ctx.clone();
+        let recorder = match Recorder::spawn(move || ctx.request_repaint()) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                eprintln!("warning: {e:#}; screenshots and movies are unavailable");
+                None
+            }
+        };
+        Ok(ViewerApp {
+            state,
+            recorder,
+            view: View::default(),
+            map: OrientationMap::new(),
+            hover: None,
+            last_movie_frame: Instant::now(),
+            test,
+        })
+    }
+
+    /// Screenshot of the scenes (off-screen, at the movie size).
+    pub fn screenshot(&mut self) {
+        match (self.state.frames(), &self.recorder) {
+            (Some(frames), Some(r)) => {
+                r.screenshot(next_free_path("screenshot", "png"), frames, self.state.style())
+            }
+            _ => self.state.say("no picture to save yet"),
+        }
+    }
+
+    /// Start or stop the movie.
+    pub fn toggle_movie(&mut self) {
+        let Some(r) = &mut self.recorder else { return };
+        if r.movie().is_some() {
+            r.stop_movie();
+        } else {
+            r.start_movie(next_free_path("movie", "mp4"));
+        }
+    }
+
+    /// Whether a movie is being recorded.
+    pub fn recording_movie(&self) -> bool {
+        self.recorder.as_ref().is_some_and(|r| r.movie().is_some())
+    }
+}
+
+impl eframe::App for ViewerApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let fresh = self.state.poll();
+        if let Some(r) = &self.recorder {
+            for m in r.messages() {
+                self.state.say(m);
+            }
+        }
+        if fresh
+            && self.recording_movie()
+            && self.last_movie_frame.elapsed().as_secs_f64() >= 1.0 / 30.0
+            && let (Some(frames), Some(r)) = (self.state.frames(), &self.recorder)
+        {
+            r.movie_frame(frames, self.state.style());
+            self.last_movie_frame = Instant::now();
+        }
+
+        let movie = self.recording_movie();
+        let actions = egui::Panel::left("controls")
+            .resizable(false)
+            .exact_size(290.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical()
+                    .show(ui, |ui| panels::controls_ui(ui, &mut self.state, movie))
+                    .inner
+            })
+            .inner;
+        for a in actions {
+            match a {
+                panels::Action::Screenshot => self.screenshot(),
+                panels::Action::ToggleMovie => self.toggle_movie(),
+            }
+        }
+        egui::Panel::bottom("plots")
+            .resizable(true)
+            .min_size(160.0)
+            .default_size(240.0)
+            .show(ui, |ui| panels::plots_ui(ui, &self.state));
+        egui::CentralPanel::no_frame().show(ui, |ui| {
+            let style = self.state.style();
+            let mut scenes = Vec::new();
+            for sim in &self.state.sims {
+                if let Some(l) = &sim.latest
+                    && let Some(f) = &l.frame
+                {
+                    scenes.push(CanvasScene {
+                        frame: f,
+                        style,
+                        max_overlap: &l.extras.max_overlap,
+                    });
+                }
+            }
+            if scenes.len() == self.state.sims.len() && !scenes.is_empty() {
+                self.hover = canvas::canvas_ui(ui, &scenes, &mut self.view, &self.map);
+            } else {
+                self.hover = None;
+                ui.centered_and_justified(|ui| {
+                    let (label, fraction) =
+                        self.state.preparing().unwrap_or_else(|| ("waiting".into(), 0.0));
+                    ui.label(format!("preparing… {label} ({:.0} %)", 100.0 * fraction));
+                });
+            }
+            if let Some(h) = &self.hover {
+                panels::hover_ui(ui, h);
+            }
+        });
+        if let Some(test) = &mut self.test {
+            test.frame(ui.ctx(), frame, &mut self.state);
+        }
+    }
+}

@@ -1,0 +1,95 @@
+//! `arrest view [PRESET]`: the interactive viewer (eframe/egui on wgpu). With no preset it opens
+//! the comparison of the paper's point: frictionless vs frictional (μp = 0.4) pre-sheared
+//! ellipses under the same oscillatory shear, side by side.
+//!
+//! - [`protocol`]: commands, snapshots and the latest-wins slot between UI and workers;
+//! - [`worker`]: the simulation thread (prepare, step, sample, publish);
+//! - `app`: the state ([`ViewerState`]) and the eframe app;
+//! - `panels`: controls and live plots; `canvas`: the scenes (shared renderer through a paint
+//!   callback), pan, zoom and hover; `recorder`: screenshots and movies off the UI thread;
+//!   `test_hook`: the scripted window test (`ARREST_VIEW_TEST`).
+
+mod app;
+mod canvas;
+mod panels;
+pub mod protocol;
+mod recorder;
+mod test_hook;
+pub mod worker;
+
+pub use app::{Scene, ViewerState};
+
+use crate::cli::UsageError;
+use crate::scene::builtin::builtin;
+use anyhow::Result;
+use std::path::PathBuf;
+
+/// What to open.
+#[derive(Clone, Debug, Default)]
+pub struct ViewOptions {
+    /// A built-in preset (None: the comparison).
+    pub preset: Option<String>,
+    /// Cache of prepared states.
+    pub cache: Option<PathBuf>,
+}
+
+/// Why there is no window, in one line, with what to use instead.
+fn no_window(why: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "cannot open the viewer: {why}; for results without a window use `arrest run` or `arrest demo`"
+    )
+}
+
+/// Whether a display server is reachable (X11 or Wayland; other platforms have one).
+fn has_display() -> bool {
+    if cfg!(all(unix, not(target_os = "macos"))) {
+        std::env::var_os("DISPLAY").is_some_and(|d| !d.is_empty())
+            || std::env::var_os("WAYLAND_DISPLAY").is_some_and(|d| !d.is_empty())
+    } else {
+        true
+    }
+}
+
+/// Open the viewer and run it until the window closes.
+pub fn run(options: ViewOptions) -> Result<()> {
+    let scene = match options.preset.as_deref() {
+        None | Some("comparison") => Scene::Comparison,
+        Some(name) => {
+            if builtin(name).is_none() {
+                return Err(UsageError(format!(
+                    "no built-in preset named {name} (see `arrest presets`; with no preset, \
+                     `arrest view` opens the frictionless/frictional comparison)"
+                ))
+                .into());
+            }
+            Scene::Single(name.to_string())
+        }
+    };
+    if !has_display() {
+        return Err(no_window("no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"));
+    }
+    let test = test_hook::TestHook::from_env();
+    let native = eframe::NativeOptions {
+        renderer: eframe::Renderer::Wgpu,
+        viewport: egui::ViewportBuilder::default()
+            .with_title("arrest view")
+            .with_inner_size([1280.0, 800.0])
+            .with_min_inner_size([800.0, 560.0]),
+        ..Default::default()
+    };
+    let cache = options.cache;
+    let result = eframe::run_native(
+        "arrest view",
+        native,
+        Box::new(move |cc| {
+            let app = app::ViewerApp::new(cc, scene, cache, test).map_err(
+                |e| -> Box<dyn std::error::Error + Send + Sync> { format!("{e:#}").into() },
+            )?;
+            Ok(Box::new(app))
+        }),
+    );
+    result.map_err(|e| {
+        let text = e.to_string().replace('\n', " ");
+        no_window(&format!("{text} (no usable display or GPU adapter?)"))
+    })
+}

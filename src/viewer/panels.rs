@@ -1,0 +1,418 @@
+//! The viewer's panels: the controls (sliders, preset picker, preparation, speed, colouring,
+//! pause / step / reset, screenshot and recordings), the live plots (S2, θ, φ, Z against
+//! accumulated strain and the σ–γ Lissajous loop, with the fitted relaxation) and the hover
+//! readout. Each `_ui` function draws and turns user input into commands; state lives in
+//! [`ViewerState`].
+
+use super::app::{COMPARISON, Scene, ViewerState};
+use super::canvas::Hover;
+use super::protocol::{Command, History, Snapshot, WorkerStatus};
+use crate::render::ColourMode;
+use crate::scene::builtin::BUILTIN;
+use crate::scene::preset::PreparationKind;
+use egui::{Color32, RichText};
+use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+
+/// Things the app does on the controls' behalf (they need UI-side resources).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Action {
+    /// Save a PNG of the scenes.
+    Screenshot,
+    /// Start or stop the MP4.
+    ToggleMovie,
+}
+
+/// Colours of the simulations in the plots (the first is the frictionless one in a comparison).
+pub const SIM_COLOURS: [Color32; 2] =
+    [Color32::from_rgb(31, 119, 180), Color32::from_rgb(214, 39, 40)];
+/// Most points drawn per line.
+const PLOT_POINTS: usize = 1500;
+
+fn friction_ui(ui: &mut egui::Ui, label: &str, mu: &mut f64) -> bool {
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        ui.label(label);
+        let mut frictionless = *mu == 0.0;
+        if ui.checkbox(&mut frictionless, "frictionless").changed() {
+            *mu = if frictionless { 0.0 } else { 0.4 };
+            changed = true;
+        }
+    });
+    let r = ui.add(egui::Slider::new(mu, 0.0..=1.0).text("μp").step_by(0.01));
+    // The slider's left end is an exact 0.
+    if r.changed() {
+        if *mu < 0.005 {
+            *mu = 0.0;
+        }
+        changed = true;
+    }
+    changed
+}
+
+/// The controls; returns what the app has to do.
+pub fn controls_ui(ui: &mut egui::Ui, state: &mut ViewerState, movie: bool) -> Vec<Action> {
+    let mut actions = Vec::new();
+    ui.heading("arrest view");
+    ui.label(
+        RichText::new("Orientational arrest of sheared ellipses: friction lets them forget.")
+            .small(),
+    );
+    ui.separator();
+
+    // Scene.
+    let current = match &state.scene {
+        Scene::Comparison => COMPARISON.to_string(),
+        Scene::Single(n) => n.clone(),
+    };
+    let mut chosen = None;
+    egui::ComboBox::from_label("scene").selected_text(&current).width(200.0).show_ui(ui, |ui| {
+        if ui.selectable_label(state.scene == Scene::Comparison, COMPARISON).clicked() {
+            chosen = Some(Scene::Comparison);
+        }
+        for (name, _) in BUILTIN {
+            if ui.selectable_label(current == *name, *name).clicked() {
+                chosen = Some(Scene::Single(name.to_string()));
+            }
+        }
+    });
+    if let Some(scene) = chosen
+        && scene != state.scene
+        && let Err(e) = state.load(scene)
+    {
+        state.say(format!("error: {e:#}"));
+    }
+    if let Some(note) =
+        state.sims.first().and_then(|s| s.latest.as_ref()).and_then(|l| l.fidelity.clone())
+    {
+        ui.label(RichText::new(note).small().color(Color32::from_rgb(170, 90, 20)));
+    }
+    ui.separator();
+
+    // Drive.
+    ui.label(RichText::new("shear").strong());
+    let c = &mut state.controls;
+    let g = ui.add(
+        egui::Slider::new(&mut c.strain_amplitude, 1e-3..=10.0)
+            .logarithmic(true)
+            .text("γ0")
+            .max_decimals(4),
+    );
+    let j = ui.add(
+        egui::Slider::new(&mut c.viscous_number, 1e-4..=1.0)
+            .logarithmic(true)
+            .text("J'")
+            .max_decimals(5),
+    );
+    let (g_changed, j_changed) = (g.changed(), j.changed());
+    let (g_value, j_value) = (c.strain_amplitude, c.viscous_number);
+    if g_changed {
+        state.broadcast(Command::SetStrainAmplitude(g_value));
+    }
+    if j_changed {
+        state.broadcast(Command::SetViscousNumber(j_value));
+    }
+    ui.separator();
+    ui.label(RichText::new("friction").strong());
+    let labels: Vec<String> = if state.sims.len() > 1 {
+        vec!["left:".into(), "right:".into()]
+    } else {
+        vec![String::new()]
+    };
+    for k in 0..state.controls.friction.len().min(state.sims.len()) {
+        let mut mu = state.controls.friction[k];
+        if friction_ui(ui, &labels[k.min(labels.len() - 1)], &mut mu) {
+            state.controls.friction[k] = mu;
+            state.sims[k].worker.send(Command::SetFriction(mu));
+        }
+    }
+    ui.separator();
+
+    // Preparation and run control.
+    ui.label(RichText::new("run").strong());
+    ui.horizontal(|ui| {
+        ui.label("preparation:");
+        let prep = &mut state.controls.preparation;
+        let before = *prep;
+        ui.radio_value(prep, PreparationKind::Random, "random");
+        ui.radio_value(prep, PreparationKind::Presheared, "pre-sheared");
+        if *prep != before {
+            let p = *prep;
+            state.broadcast(Command::Reset { preparation: p });
+        }
+    });
+    ui.horizontal(|ui| {
+        let paused = state.controls.paused;
+        if ui.button(if paused { "resume" } else { "pause" }).clicked() {
+            state.controls.paused = !paused;
+            state.broadcast(if paused { Command::Resume } else { Command::Pause });
+        }
+        if ui.button("step").clicked() {
+            state.controls.paused = true;
+            state.broadcast(Command::Step);
+        }
+        if ui.button("reset").clicked() {
+            let p = state.controls.preparation;
+            state.broadcast(Command::Reset { preparation: p });
+        }
+    });
+    ui.horizontal(|ui| {
+        let mut fastest = state.controls.steps_per_frame.is_none();
+        let mut changed = ui.checkbox(&mut fastest, "as fast as possible").changed();
+        if !fastest {
+            let mut n = state.controls.steps_per_frame.unwrap_or(20);
+            changed |= ui
+                .add(egui::DragValue::new(&mut n).range(1..=5000).suffix(" steps/frame"))
+                .changed();
+            state.controls.steps_per_frame = Some(n);
+        } else {
+            state.controls.steps_per_frame = None;
+        }
+        if changed {
+            let s = state.speed();
+            state.broadcast(Command::SetSpeed(s));
+        }
+    });
+    ui.separator();
+
+    // Drawing.
+    ui.label(RichText::new("drawing").strong());
+    ui.horizontal(|ui| {
+        ui.label("colour:");
+        let c = &mut state.controls.colour;
+        ui.radio_value(c, ColourMode::Orientation, "orientation");
+        ui.radio_value(c, ColourMode::Contacts, "contacts");
+    });
+    let mut forces = state.controls.forces;
+    if ui.checkbox(&mut forces, "force network").changed() {
+        state.controls.forces = forces;
+        state.broadcast(Command::SetForces(forces));
+    }
+    ui.label(RichText::new("drag to pan, scroll to zoom, double-click to reset").small());
+    ui.separator();
+
+    // Outputs.
+    ui.label(RichText::new("save").strong());
+    ui.horizontal(|ui| {
+        if ui.button("screenshot (PNG)").clicked() {
+            actions.push(Action::Screenshot);
+        }
+        if ui.button(if movie { "stop MP4" } else { "record MP4" }).clicked() {
+            actions.push(Action::ToggleMovie);
+        }
+    });
+    #[cfg(feature = "rrd")]
+    {
+        let rec = state.sims.iter().any(|s| s.latest.as_ref().is_some_and(|l| l.recording_rrd));
+        if ui.button(if rec { "stop .rrd" } else { "record to .rrd" }).clicked() {
+            state.toggle_rrd();
+        }
+    }
+    ui.separator();
+
+    // Status.
+    for sim in &state.sims {
+        if let Some(l) = &sim.latest {
+            status_ui(ui, &sim.label, l);
+        } else {
+            ui.label(format!("{}: starting…", sim.label));
+        }
+    }
+    for m in &state.messages {
+        ui.label(RichText::new(m).small());
+    }
+    actions
+}
+
+fn status_ui(ui: &mut egui::Ui, label: &str, s: &Snapshot) {
+    let what = match &s.status {
+        WorkerStatus::Preparing { label, fraction } => {
+            format!("preparing… {label} {:.0} %", 100.0 * fraction)
+        }
+        WorkerStatus::Running => format!("running, {:.0} steps/s", s.steps_per_sec),
+        WorkerStatus::Paused => "paused".into(),
+        WorkerStatus::Failed(e) => format!("failed: {e}"),
+    };
+    ui.label(RichText::new(label).small().strong());
+    ui.label(
+        RichText::new(format!("{what}\nstep {}   γ_acc {:.3}", s.step, s.accumulated_strain))
+            .small()
+            .monospace(),
+    );
+    if let Some(r) = &s.relaxation {
+        ui.label(
+            RichText::new(format!(
+                "S2 relaxes: κ⁻¹ = {:.1} ± {:.1}",
+                r.kappa_inv, r.kappa_inv_stderr
+            ))
+            .small(),
+        );
+    }
+}
+
+/// Every n-th point, so that a line has at most [`PLOT_POINTS`] points (the last one kept).
+fn thinned(x: &[f64], y: &[f64]) -> PlotPoints<'static> {
+    let n = x.len().min(y.len());
+    let stride = n.div_ceil(PLOT_POINTS).max(1);
+    let mut pts: Vec<[f64; 2]> = (0..n).step_by(stride).map(|k| [x[k], y[k]]).collect();
+    if n > 0 && (n - 1) % stride != 0 {
+        pts.push([x[n - 1], y[n - 1]]);
+    }
+    PlotPoints::new(pts)
+}
+
+fn series_plot(
+    ui: &mut egui::Ui,
+    id: &str,
+    title: &str,
+    width: f32,
+    sims: &[(String, &Snapshot)],
+    pick: impl Fn(&History) -> (&[f64], &[f64]),
+    per_cycle: impl Fn(&History) -> Option<&[[f64; 2]]>,
+    fit: bool,
+) {
+    ui.vertical(|ui| {
+        ui.label(RichText::new(title).small().strong());
+        Plot::new(id)
+            .width(width)
+            .height((ui.available_height() - 6.0).max(120.0))
+            .legend(Legend::default())
+            .allow_scroll(false)
+            .show(ui, |p| {
+                for (k, (label, s)) in sims.iter().enumerate() {
+                    let colour = SIM_COLOURS[k % SIM_COLOURS.len()];
+                    let (x, y) = pick(&s.history);
+                    p.line(
+                        Line::new(label.clone(), thinned(x, y)).color(colour.gamma_multiply(0.5)),
+                    );
+                    if let Some(c) = per_cycle(&s.history)
+                        && !c.is_empty()
+                    {
+                        p.points(
+                            Points::new(format!("{label}, per cycle"), PlotPoints::new(c.to_vec()))
+                                .color(colour)
+                                .radius(2.5),
+                        );
+                    }
+                    if fit
+                        && let (Some(r), Some(first), Some(last)) = (
+                            &s.relaxation,
+                            s.history.cycle_nematic_order.first(),
+                            s.history.cycle_nematic_order.last(),
+                        )
+                    {
+                        let (x0, x1) = (first[0], last[0]);
+                        let curve: Vec<[f64; 2]> = (0..=100)
+                            .map(|m| {
+                                let x = x0 + (x1 - x0) * m as f64 / 100.0;
+                                let y =
+                                    r.a_inf + (r.a0 - r.a_inf) * (-(x - x0) / r.kappa_inv).exp();
+                                [x, y]
+                            })
+                            .collect();
+                        p.line(
+                            Line::new(
+                                format!("{label}: fit κ⁻¹ = {:.1}", r.kappa_inv),
+                                PlotPoints::new(curve),
+                            )
+                            .color(Color32::from_rgb(60, 60, 60))
+                            .width(2.0),
+                        );
+                    }
+                }
+            });
+    });
+}
+
+/// The live plots, side by side.
+pub fn plots_ui(ui: &mut egui::Ui, state: &ViewerState) {
+    let sims: Vec<(String, &Snapshot)> = state
+        .sims
+        .iter()
+        .filter_map(|s| s.latest.as_ref().map(|l| (short_label(&s.label), l)))
+        .collect();
+    if sims.is_empty() {
+        ui.label("waiting for the first samples…");
+        return;
+    }
+    let width = (ui.available_width() / 5.0 - 8.0).max(80.0);
+    ui.horizontal(|ui| {
+        series_plot(
+            ui,
+            "plot-s2",
+            "nematic order S2 vs γ_acc",
+            width,
+            &sims,
+            |h| (&h.accumulated_strain, &h.nematic_order),
+            |h| Some(&h.cycle_nematic_order),
+            true,
+        );
+        series_plot(
+            ui,
+            "plot-theta",
+            "mean angle θ(e·ŷ) (°) vs γ_acc",
+            width,
+            &sims,
+            |h| (&h.accumulated_strain, &h.mean_angle_deg),
+            |h| Some(&h.cycle_mean_angle),
+            false,
+        );
+        series_plot(
+            ui,
+            "plot-phi",
+            "packing fraction φ vs γ_acc",
+            width,
+            &sims,
+            |h| (&h.accumulated_strain, &h.packing_fraction),
+            |_| None,
+            false,
+        );
+        series_plot(
+            ui,
+            "plot-z",
+            "contact number Z vs γ_acc",
+            width,
+            &sims,
+            |h| (&h.accumulated_strain, &h.contact_number),
+            |_| None,
+            false,
+        );
+        series_plot(
+            ui,
+            "plot-lissajous",
+            "σxy/P vs γ (last 3 cycles)",
+            width,
+            &sims,
+            |h| {
+                let keep = 3 * h.samples_per_cycle.max(1) + 1;
+                let from = h.len().saturating_sub(keep);
+                (&h.strain[from..], &h.stress_ratio[from..])
+            },
+            |_| None,
+            false,
+        );
+    });
+}
+
+fn short_label(label: &str) -> String {
+    label.split(" (").next().unwrap_or(label).to_string()
+}
+
+/// The readout of the hovered particle, at the top-left of the canvas.
+pub fn hover_ui(ui: &mut egui::Ui, h: &Hover) {
+    let text = if h.wall {
+        format!("wall particle {}", h.particle)
+    } else {
+        format!(
+            "particle {}   θ = {:+.1}°   contacts = {}   max δn/(b_i+b_j) = {:.2e}",
+            h.particle, h.angle_deg, h.contacts, h.max_overlap
+        )
+    };
+    let rect = ui.max_rect();
+    ui.painter().text(
+        rect.left_bottom() + egui::vec2(8.0, -8.0),
+        egui::Align2::LEFT_BOTTOM,
+        text,
+        egui::FontId::monospace(13.0),
+        Color32::from_rgb(30, 30, 34),
+    );
+}

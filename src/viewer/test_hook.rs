@@ -1,0 +1,204 @@
+//! A scripted run of the real window for tests (`ARREST_VIEW_TEST=<file.json>`): once every
+//! simulation runs, it notes the step counts seen at two frames 20 frames apart, moves γ0 to
+//! [`TEST_STRAIN_AMPLITUDE`] and counts the snapshots until the change shows, measures frame
+//! times over [`MEASURED_FRAMES`] frames, takes a screenshot of the window (`<file>.png`), writes
+//! the JSON report and closes the window. Not for users: nothing in the UI refers to it.
+
+use super::app::ViewerState;
+use super::protocol::{Command, WorkerStatus};
+use anyhow::{Context, Result};
+use serde_json::json;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// The γ0 the script sets.
+pub const TEST_STRAIN_AMPLITUDE: f64 = 0.2;
+/// Frames between the two step counts.
+const STEP_FRAMES: u64 = 20;
+/// Frames timed.
+const MEASURED_FRAMES: usize = 180;
+/// The script gives up after this long.
+const TIMEOUT: Duration = Duration::from_secs(400);
+
+#[derive(Debug)]
+enum Phase {
+    WaitRunning,
+    Steps { from_frame: u64, first: Vec<u64> },
+    Change { sent: Vec<u64>, snapshots: Vec<u64>, seen: Vec<Option<f64>> },
+    Measure { intervals: Vec<f64>, cpu: Vec<f64>, last: Instant },
+    Screenshot { requested: bool },
+    Done,
+}
+
+/// The script's state.
+pub struct TestHook {
+    path: PathBuf,
+    started: Instant,
+    frame: u64,
+    phase: Phase,
+    report: serde_json::Map<String, serde_json::Value>,
+    image: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
+}
+
+impl TestHook {
+    /// The hook if `ARREST_VIEW_TEST` is set.
+    pub fn from_env() -> Option<TestHook> {
+        let path = std::env::var_os("ARREST_VIEW_TEST")?;
+        Some(TestHook {
+            path: PathBuf::from(path),
+            started: Instant::now(),
+            frame: 0,
+            phase: Phase::WaitRunning,
+            report: serde_json::Map::new(),
+            image: Arc::new(Mutex::new(None)),
+        })
+    }
+
+    fn steps(state: &ViewerState) -> Vec<u64> {
+        state.sims.iter().map(|s| s.latest.as_ref().map_or(0, |l| l.step)).collect()
+    }
+
+    /// Called at the end of every frame.
+    pub fn frame(&mut self, ctx: &egui::Context, frame: &eframe::Frame, state: &mut ViewerState) {
+        self.frame += 1;
+        ctx.request_repaint();
+        if self.started.elapsed() > TIMEOUT && !matches!(self.phase, Phase::Done) {
+            self.report.insert("timeout".into(), json!(true));
+            self.report.insert("phase".into(), json!(format!("{:?}", self.phase)));
+            self.finish(ctx, state);
+            return;
+        }
+        match &mut self.phase {
+            Phase::WaitRunning => {
+                let running = state.sims.iter().all(|s| {
+                    s.latest.as_ref().is_some_and(|l| {
+                        l.frame.is_some() && l.step > 0 && l.status == WorkerStatus::Running
+                    })
+                });
+                if running {
+                    self.report.insert(
+                        "seconds_to_running".into(),
+                        json!(self.started.elapsed().as_secs_f64()),
+                    );
+                    self.phase = Phase::Steps { from_frame: self.frame, first: Self::steps(state) };
+                }
+            }
+            Phase::Steps { from_frame, first } => {
+                if self.frame >= *from_frame + STEP_FRAMES {
+                    self.report.insert("steps_first".into(), json!(first));
+                    self.report.insert("steps_second".into(), json!(Self::steps(state)));
+                    self.report.insert("frames_between".into(), json!(self.frame - *from_frame));
+                    let sent = state.sims.iter().map(|s| s.received).collect();
+                    state.controls.strain_amplitude = TEST_STRAIN_AMPLITUDE;
+                    state.broadcast(Command::SetStrainAmplitude(TEST_STRAIN_AMPLITUDE));
+                    let n = state.sims.len();
+                    self.phase = Phase::Change { sent, snapshots: vec![0; n], seen: vec![None; n] };
+                }
+            }
+            Phase::Change { sent, snapshots, seen } => {
+                for (k, sim) in state.sims.iter().enumerate() {
+                    if seen[k].is_some() || sim.received <= sent[k] {
+                        continue;
+                    }
+                    snapshots[k] = sim.received - sent[k];
+                    let g = sim.latest.as_ref().and_then(|l| l.params.strain_amplitude);
+                    if g.is_some_and(|g| (g - TEST_STRAIN_AMPLITUDE).abs() < 1e-12) {
+                        seen[k] = g;
+                    }
+                }
+                if seen.iter().all(Option::is_some) {
+                    self.report.insert("gamma0_requested".into(), json!(TEST_STRAIN_AMPLITUDE));
+                    self.report.insert("gamma0_seen".into(), json!(seen));
+                    self.report.insert("snapshots_until_seen".into(), json!(snapshots));
+                    self.phase = Phase::Measure {
+                        intervals: Vec::new(),
+                        cpu: Vec::new(),
+                        last: Instant::now(),
+                    };
+                }
+            }
+            Phase::Measure { intervals, cpu, last } => {
+                intervals.push(last.elapsed().as_secs_f64());
+                *last = Instant::now();
+                if let Some(c) = frame.info().cpu_usage {
+                    cpu.push(c as f64);
+                }
+                if intervals.len() >= MEASURED_FRAMES {
+                    let median = |v: &mut Vec<f64>| {
+                        v.sort_by(f64::total_cmp);
+                        v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+                    };
+                    let mean = intervals.iter().sum::<f64>() / intervals.len() as f64;
+                    let mut iv = intervals.clone();
+                    let mut cp = cpu.clone();
+                    self.report.insert("fps_mean".into(), json!(1.0 / mean));
+                    self.report.insert("frame_ms_median".into(), json!(1e3 * median(&mut iv)));
+                    self.report.insert(
+                        "frame_ms_max".into(),
+                        json!(1e3 * iv.last().copied().unwrap_or(f64::NAN)),
+                    );
+                    self.report.insert("cpu_ms_median".into(), json!(1e3 * median(&mut cp)));
+                    self.report.insert("steps_after_measure".into(), json!(Self::steps(state)));
+                    self.phase = Phase::Screenshot { requested: false };
+                }
+            }
+            Phase::Screenshot { requested } => {
+                if !*requested {
+                    let slot = Arc::clone(&self.image);
+                    ctx.request_screenshot(move |img| {
+                        *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
+                    });
+                    *requested = true;
+                    return;
+                }
+                let taken = self.image.lock().unwrap_or_else(|e| e.into_inner()).take();
+                if let Some(img) = taken {
+                    let png = self.path.with_extension("png");
+                    let mut rgba = Vec::with_capacity(img.pixels.len() * 4);
+                    for p in &img.pixels {
+                        rgba.extend_from_slice(&p.to_srgba_unmultiplied());
+                    }
+                    let size = [img.size[0] as u32, img.size[1] as u32];
+                    match crate::io::png::write_png(&png, &rgba, size) {
+                        Ok(()) => {
+                            self.report.insert("screenshot".into(), json!(png));
+                            self.report.insert("screenshot_size".into(), json!(size));
+                        }
+                        Err(e) => {
+                            self.report.insert("screenshot_error".into(), json!(format!("{e:#}")));
+                        }
+                    }
+                    self.finish(ctx, state);
+                }
+            }
+            Phase::Done => {}
+        }
+    }
+
+    fn finish(&mut self, ctx: &egui::Context, state: &ViewerState) {
+        let particles: Vec<usize> = state
+            .sims
+            .iter()
+            .map(|s| {
+                s.latest
+                    .as_ref()
+                    .and_then(|l| l.frame.as_ref())
+                    .map_or(0, |f| f.particles.iter().filter(|p| !p.wall).count())
+            })
+            .collect();
+        self.report.insert("particles".into(), json!(particles));
+        self.report.insert("sims".into(), json!(state.sims.len()));
+        self.report.insert("frames".into(), json!(self.frame));
+        if let Err(e) = self.write() {
+            eprintln!("error: {e:#}");
+        }
+        self.phase = Phase::Done;
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+    }
+
+    fn write(&self) -> Result<()> {
+        let text = serde_json::to_string_pretty(&self.report)?;
+        std::fs::write(&self.path, text).with_context(|| format!("writing {}", self.path.display()))
+    }
+}

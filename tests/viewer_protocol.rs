@@ -1,0 +1,149 @@
+//! The viewer's worker protocol without a window: slider commands reach the running simulation
+//! in the next snapshot, pause stops the step count, step advances exactly one step, and reset
+//! restores the prepared state. Uses the small `quick` preset.
+#![cfg(feature = "gui")]
+
+use arrest::scene::Preset;
+use arrest::scene::builtin::builtin;
+use arrest::scene::preset::PreparationKind;
+use arrest::viewer::protocol::{Command, Snapshot, Speed, WorkerStatus};
+use arrest::viewer::worker::{WorkerConfig, WorkerHandle};
+use std::time::Duration;
+
+const WAIT: Duration = Duration::from_secs(120);
+
+fn quick() -> Preset {
+    Preset::from_toml(builtin("quick").expect("quick preset"), &[]).expect("quick parses")
+}
+
+fn worker(name: &str, paused: bool) -> WorkerHandle {
+    let cache =
+        std::env::temp_dir().join(format!("arrest-viewer-test-{}-{name}", std::process::id()));
+    let config = WorkerConfig {
+        cache: Some(cache),
+        paused,
+        speed: Speed::Fastest,
+        ..WorkerConfig::new(quick(), name)
+    };
+    WorkerHandle::spawn(config, || {}).expect("worker starts")
+}
+
+fn ready(w: &WorkerHandle, status: WorkerStatus) -> Snapshot {
+    w.wait_for(WAIT, |s| s.frame.is_some() && s.status == status)
+        .unwrap_or_else(|| panic!("no {status:?} snapshot with a frame"))
+}
+
+/// Wait until the worker has stopped: two snapshots in a row with the same step.
+fn paused(w: &WorkerHandle) -> Snapshot {
+    assert!(w.send(Command::Pause));
+    let mut last = ready(w, WorkerStatus::Paused);
+    // A snapshot published while pausing may still be stepping; the Paused one is the last.
+    std::thread::sleep(Duration::from_millis(200));
+    if let Some(s) = w.latest() {
+        last = s;
+    }
+    last
+}
+
+#[test]
+fn a_slider_command_shows_in_the_next_snapshot_while_running_and_while_paused() {
+    let w = worker("sliders", false);
+    let first = ready(&w, WorkerStatus::Running);
+    assert_eq!(first.params.friction, 0.4);
+    assert_eq!(first.params.strain_amplitude, Some(0.1));
+
+    // Running: the worker applies commands between steps, before its next publication. At most
+    // one snapshot can already be on its way when the command is sent.
+    assert!(w.send(Command::SetStrainAmplitude(0.3)));
+    let mut seen = 0;
+    let s = w
+        .wait_for(WAIT, |s| {
+            seen += 1;
+            s.params.strain_amplitude == Some(0.3)
+        })
+        .expect("γ0 change seen");
+    assert!(seen <= 2, "γ0 change took {seen} snapshots");
+    assert_eq!(s.frame.as_ref().and_then(|f| f.info.strain_amplitude), Some(0.3));
+
+    // Paused: exactly the next snapshot.
+    let before = paused(&w);
+    assert!(w.send(Command::SetFriction(0.0)));
+    let next = w.wait_for(WAIT, |_| true).expect("a snapshot after SetFriction");
+    assert_eq!(next.params.friction, 0.0, "μp = 0 exactly");
+    assert!(next.seq > before.seq);
+    assert_eq!(next.frame.as_ref().map(|f| f.info.friction), Some(0.0));
+    assert!(w.send(Command::SetViscousNumber(0.05)));
+    let next = w.wait_for(WAIT, |_| true).expect("a snapshot after SetViscousNumber");
+    assert_eq!(next.params.viscous_number, Some(0.05));
+    // The history of the packing is kept: still the same run, not a new preparation.
+    assert_eq!(next.step, before.step);
+}
+
+#[test]
+fn pause_stops_the_step_count_and_step_advances_exactly_one() {
+    let w = worker("pause", false);
+    let running = ready(&w, WorkerStatus::Running);
+    let later =
+        w.wait_for(WAIT, |s| s.step > running.step).expect("the step count advances while running");
+    assert!(later.step > running.step);
+
+    let p = paused(&w);
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(w.send(Command::SetForces(true)), "a paused worker answers commands");
+    let again = w.wait_for(WAIT, |_| true).expect("a snapshot after a paused command");
+    assert_eq!(again.step, p.step, "paused: the step count stays");
+    assert_eq!(again.status, WorkerStatus::Paused);
+
+    assert!(w.send(Command::Step));
+    let stepped = w.wait_for(WAIT, |s| s.step != p.step).expect("a snapshot after Step");
+    assert_eq!(stepped.step, p.step + 1, "Step advances exactly one step");
+    assert!(w.send(Command::Step));
+    assert!(w.send(Command::Step));
+    let two = w.wait_for(WAIT, |s| s.step == p.step + 3).expect("two more steps");
+    assert_eq!(two.status, WorkerStatus::Paused);
+    std::thread::sleep(Duration::from_millis(300));
+    if let Some(s) = w.latest() {
+        assert_eq!(s.step, p.step + 3, "no steps after Step while paused");
+    }
+}
+
+#[test]
+fn reset_restores_the_prepared_state() {
+    let w = worker("reset", true);
+    // Started paused: the first frame is the prepared state at step 0.
+    let prepared = ready(&w, WorkerStatus::Paused);
+    assert_eq!(prepared.step, 0);
+    assert_eq!(prepared.preparation, PreparationKind::Random);
+    let start = prepared.frame.clone().expect("frame");
+
+    assert!(w.send(Command::Resume));
+    let moved = w.wait_for(WAIT, |s| s.step > 50 && s.frame.is_some()).expect("the run advances");
+    assert_ne!(moved.frame.as_ref().expect("frame").particles, start.particles);
+    assert!(!moved.history.is_empty(), "samples were taken");
+
+    assert!(w.send(Command::Pause));
+    assert!(w.send(Command::Reset { preparation: PreparationKind::Random }));
+    let reset = w
+        .wait_for(WAIT, |s| s.step == 0 && s.status == WorkerStatus::Paused)
+        .expect("a snapshot of the reset state");
+    let frame = reset.frame.expect("frame");
+    assert_eq!(frame.particles, start.particles, "positions and angles of the preparation");
+    assert_eq!(reset.accumulated_strain, 0.0);
+    assert_eq!(reset.history.len(), 1, "the history restarts with the sample at step 0");
+}
+
+#[test]
+fn load_preset_replaces_the_scene() {
+    let w = worker("load", true);
+    let first = ready(&w, WorkerStatus::Paused);
+    let mut p = quick();
+    p.particles.friction = 0.0;
+    p.drive.strain_amplitude = 0.5;
+    assert!(w.send(Command::LoadPreset(Box::new(p))));
+    let s = w
+        .wait_for(WAIT, |s| s.frame.is_some() && s.params.strain_amplitude == Some(0.5))
+        .expect("the new preset's snapshot");
+    assert_eq!(s.params.friction, 0.0);
+    assert_eq!(s.step, 0);
+    assert!(s.seq > first.seq);
+}

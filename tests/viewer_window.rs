@@ -1,0 +1,113 @@
+//! The real viewer window under Xvfb (software Vulkan, lavapipe): `arrest view` with the
+//! scripted test hook (`ARREST_VIEW_TEST`) renders ellipses, its step count advances between
+//! two frames, and a γ0 change shows up in the next snapshot. Skipped, with a message, where
+//! `xvfb-run` is not installed (`./setup.sh` installs it). Prints the measured frame rate.
+#![cfg(feature = "gui")]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("arrest-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn have(program: &str) -> bool {
+    Command::new("sh")
+        .args(["-c", &format!("command -v {program}")])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Run `arrest view ARGS` under Xvfb with the test hook; the report and the screenshot.
+fn scripted_view(name: &str, args: &[&str]) -> Option<(serde_json::Value, Vec<u8>, [u32; 2])> {
+    if !have("xvfb-run") {
+        eprintln!("skipping the window test: xvfb-run is not installed (./setup.sh installs it)");
+        return None;
+    }
+    let dir = scratch(name);
+    let report = dir.join("report.json");
+    let out = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24"])
+        .arg(env!("CARGO_BIN_EXE_arrest"))
+        .arg("view")
+        .args(args)
+        .arg("--cache")
+        .arg(dir.join("cache"))
+        .env("ARREST_VIEW_TEST", &report)
+        .current_dir(&dir)
+        .output()
+        .expect("xvfb-run runs");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "arrest view failed ({}):\n{stderr}", out.status);
+    let text = std::fs::read_to_string(&report)
+        .unwrap_or_else(|e| panic!("no report {}: {e}\n{stderr}", report.display()));
+    let json: serde_json::Value = serde_json::from_str(&text).expect("report is JSON");
+    assert!(json.get("timeout").is_none(), "the script timed out: {json}\n{stderr}");
+    let png = json["screenshot"].as_str().expect("a screenshot");
+    let img = image::open(png).expect("screenshot PNG").to_rgba8();
+    let size = [img.width(), img.height()];
+    Some((json, img.into_raw(), size))
+}
+
+fn check(json: &serde_json::Value, pixels: &[u8], size: [u32; 2]) {
+    let first = json["steps_first"].as_array().expect("steps_first");
+    let second = json["steps_second"].as_array().expect("steps_second");
+    for (a, b) in first.iter().zip(second) {
+        let (a, b) = (a.as_u64().unwrap(), b.as_u64().unwrap());
+        assert!(b > a, "the step count advances between two frames: {a} → {b}");
+    }
+    let requested = json["gamma0_requested"].as_f64().expect("gamma0_requested");
+    for g in json["gamma0_seen"].as_array().expect("gamma0_seen") {
+        assert_eq!(g.as_f64(), Some(requested), "the γ0 change reached the simulation");
+    }
+    for n in json["snapshots_until_seen"].as_array().expect("snapshots_until_seen") {
+        // The next snapshot, or the one after if one was already on its way.
+        assert!(n.as_u64().unwrap() <= 2, "γ0 change took {n} snapshots");
+    }
+    // Ellipses: the orientation colours are saturated; the UI around them is grey.
+    let saturated = pixels
+        .chunks_exact(4)
+        .filter(|p| {
+            let (mx, mn) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
+            mx as i32 - mn as i32 > 40
+        })
+        .count();
+    let fraction = saturated as f64 / (size[0] as f64 * size[1] as f64);
+    assert!(fraction > 0.03, "only {:.2} % of the window is coloured", 100.0 * fraction);
+    eprintln!(
+        "window {}x{}: {:.1} % coloured; {:.1} fps (median frame {:.1} ms, cpu {:.1} ms), particles {}",
+        size[0],
+        size[1],
+        100.0 * fraction,
+        json["fps_mean"].as_f64().unwrap_or(f64::NAN),
+        json["frame_ms_median"].as_f64().unwrap_or(f64::NAN),
+        json["cpu_ms_median"].as_f64().unwrap_or(f64::NAN),
+        json["particles"],
+    );
+}
+
+#[test]
+fn the_comparison_window_renders_steps_and_takes_a_gamma0_change() {
+    if let Some((json, pixels, size)) = scripted_view("view-comparison", &[]) {
+        assert_eq!(json["sims"].as_u64(), Some(2), "two simulations side by side");
+        check(&json, &pixels, size);
+    }
+}
+
+#[test]
+fn a_missing_display_is_a_one_line_error_suggesting_headless_commands() {
+    let out = Command::new(env!("CARGO_BIN_EXE_arrest"))
+        .arg("view")
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("arrest runs");
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let line = stderr.lines().find(|l| l.starts_with("error:")).expect("an error line");
+    assert!(line.contains("arrest run") && line.contains("arrest demo"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
