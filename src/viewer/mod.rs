@@ -69,8 +69,16 @@ pub fn run(options: ViewOptions) -> Result<()> {
         return Err(no_window("no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"));
     }
     let test = test_hook::TestHook::from_env();
+    let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
+    if std::env::var_os("ARREST_VIEW_NO_VSYNC").is_some() {
+        // Frame-rate measurements: present as fast as frames are made.
+        wgpu_options.surface.present_mode = wgpu::PresentMode::AutoNoVsync;
+    }
     let native = eframe::NativeOptions {
         renderer: eframe::Renderer::Wgpu,
+        wgpu_options,
+        // Dithering costs a noise evaluation per pixel: measurable on software renderers.
+        dithering: false,
         viewport: egui::ViewportBuilder::default()
             .with_title("arrest view")
             .with_inner_size([1280.0, 800.0])
