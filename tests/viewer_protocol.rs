@@ -136,14 +136,15 @@ fn reset_restores_the_prepared_state() {
 fn load_preset_replaces_the_scene() {
     let w = worker("load", true);
     let first = ready(&w, WorkerStatus::Paused);
+    // A different drive on the same (cached) preparation.
     let mut p = quick();
-    p.particles.friction = 0.0;
     p.drive.strain_amplitude = 0.5;
+    p.drive.viscous_number = 0.2;
     assert!(w.send(Command::LoadPreset(Box::new(p))));
     let s = w
         .wait_for(WAIT, |s| s.frame.is_some() && s.params.strain_amplitude == Some(0.5))
         .expect("the new preset's snapshot");
-    assert_eq!(s.params.friction, 0.0);
+    assert_eq!(s.params.viscous_number, Some(0.2));
     assert_eq!(s.step, 0);
     assert!(s.seq > first.seq);
 }

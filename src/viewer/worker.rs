@@ -517,6 +517,7 @@ impl Worker {
             .context("the prepared state went missing")?;
         self.preparation = kind;
         self.system = Some(system);
+        self.stale = true;
         let live = self.live;
         let change = LiveChange {
             strain_amplitude: live.strain_amplitude,
