@@ -91,7 +91,9 @@ fn check(json: &serde_json::Value, pixels: &[u8], size: [u32; 2]) {
 
 #[test]
 fn the_comparison_window_renders_steps_and_takes_a_gamma0_change() {
-    if let Some((json, pixels, size)) = scripted_view("view-comparison", &[]) {
+    // The demo comparison with fewer particles, to prepare in seconds.
+    let args = ["--set", "particles.count=60"];
+    if let Some((json, pixels, size)) = scripted_view("view-comparison", &args) {
         assert_eq!(json["sims"].as_u64(), Some(2), "two simulations side by side");
         check(&json, &pixels, size);
     }

@@ -16,6 +16,10 @@ pub struct ViewArgs {
     /// Prepare every packing afresh (no cache).
     #[arg(long)]
     pub no_cache: bool,
+    /// Override a preset key, e.g. `--set particles.count=100` (repeatable; applies to both
+    /// scenes of the comparison).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
 }
 
 /// Run `arrest view`.
@@ -23,5 +27,6 @@ pub fn run(args: ViewArgs) -> Result<()> {
     crate::viewer::run(crate::viewer::ViewOptions {
         preset: args.preset,
         cache: (!args.no_cache).then_some(args.cache),
+        sets: args.sets,
     })
 }

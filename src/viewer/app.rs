@@ -75,19 +75,26 @@ pub struct ViewerState {
     pub sims: Vec<Sim>,
     /// Cache of prepared states.
     pub cache: Option<PathBuf>,
+    /// `--set` overrides applied to every preset.
+    pub sets: Vec<String>,
     /// Status messages (newest last).
     pub messages: Vec<String>,
     repaint: egui::Context,
 }
 
-fn load_builtin(name: &str) -> Result<Preset> {
+fn load_builtin(name: &str, sets: &[String]) -> Result<Preset> {
     let text = builtin(name).with_context(|| format!("no built-in preset named {name}"))?;
-    Preset::from_toml(text, &[]).map_err(|e| anyhow!("preset {name}: {e}"))
+    Preset::from_toml(text, sets).map_err(|e| anyhow!("preset {name}: {e}"))
 }
 
 impl ViewerState {
     /// Start the simulations of `scene`.
-    pub fn new(scene: Scene, cache: Option<PathBuf>, repaint: egui::Context) -> Result<Self> {
+    pub fn new(
+        scene: Scene,
+        cache: Option<PathBuf>,
+        sets: Vec<String>,
+        repaint: egui::Context,
+    ) -> Result<Self> {
         let mut state = ViewerState {
             scene: scene.clone(),
             controls: Controls {
@@ -102,6 +109,7 @@ impl ViewerState {
             },
             sims: Vec::new(),
             cache,
+            sets,
             messages: Vec::new(),
             repaint,
         };
@@ -109,10 +117,11 @@ impl ViewerState {
         Ok(state)
     }
 
-    fn presets_of(scene: &Scene) -> Result<Vec<(String, Preset)>> {
+    /// The presets of `scene`, with `sets` applied, and their labels.
+    pub fn presets_of(scene: &Scene, sets: &[String]) -> Result<Vec<(String, Preset)>> {
         Ok(match scene {
             Scene::Comparison => {
-                let presets = demo_presets(&[])?;
+                let presets = demo_presets(sets)?;
                 SCENES
                     .iter()
                     .zip(presets)
@@ -120,7 +129,7 @@ impl ViewerState {
                     .collect()
             }
             Scene::Single(name) => {
-                let p = load_builtin(name)?;
+                let p = load_builtin(name, sets)?;
                 vec![(format!("{} — μp = {}", p.name, p.particles.friction), p)]
             }
         })
@@ -128,7 +137,7 @@ impl ViewerState {
 
     /// Replace the simulations by those of `scene`.
     pub fn load(&mut self, scene: Scene) -> Result<()> {
-        let presets = Self::presets_of(&scene)?;
+        let presets = Self::presets_of(&scene, &self.sets)?;
         let first = &presets[0].1;
         self.controls.strain_amplitude = first.drive.strain_amplitude;
         self.controls.viscous_number = first.drive.viscous_number;
@@ -282,6 +291,7 @@ impl ViewerApp {
         cc: &eframe::CreationContext<'_>,
         scene: Scene,
         cache: Option<PathBuf>,
+        sets: Vec<String>,
         test: Option<TestHook>,
     ) -> Result<ViewerApp> {
         let render_state = cc
@@ -289,7 +299,9 @@ impl ViewerApp {
             .as_ref()
             .context("eframe started without the wgpu renderer (the viewer draws through wgpu)")?;
         canvas::install_renderer(render_state);
-        let state = ViewerState::new(scene, cache, cc.egui_ctx.clone())?;
+        // Light, like the frames and the legend (and projectors).
+        cc.egui_ctx.set_visuals(egui::Visuals::light());
+        let state = ViewerState::new(scene, cache, sets, cc.egui_ctx.clone())?;
         let ctx = cc.egui_ctx.clone();
         let recorder = match Recorder::spawn(move || ctx.request_repaint()) {
             Ok(r) => Some(r),

@@ -31,6 +31,8 @@ pub struct ViewOptions {
     pub preset: Option<String>,
     /// Cache of prepared states.
     pub cache: Option<PathBuf>,
+    /// `KEY=VALUE` preset overrides, applied to every scene (both of a comparison).
+    pub sets: Vec<String>,
 }
 
 /// Why there is no window, in one line, with what to use instead.
@@ -65,6 +67,8 @@ pub fn run(options: ViewOptions) -> Result<()> {
             Scene::Single(name.to_string())
         }
     };
+    // Bad presets and overrides are usage errors, reported before any window opens.
+    ViewerState::presets_of(&scene, &options.sets).map_err(|e| UsageError(format!("{e:#}")))?;
     if !has_display() {
         return Err(no_window("no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"));
     }
@@ -86,11 +90,12 @@ pub fn run(options: ViewOptions) -> Result<()> {
         ..Default::default()
     };
     let cache = options.cache;
+    let sets = options.sets;
     let result = eframe::run_native(
         "arrest view",
         native,
         Box::new(move |cc| {
-            let app = app::ViewerApp::new(cc, scene, cache, test).map_err(
+            let app = app::ViewerApp::new(cc, scene, cache, sets, test).map_err(
                 |e| -> Box<dyn std::error::Error + Send + Sync> { format!("{e:#}").into() },
             )?;
             Ok(Box::new(app))

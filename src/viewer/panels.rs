@@ -272,54 +272,51 @@ fn series_plot(
 ) {
     ui.vertical(|ui| {
         ui.label(RichText::new(title).small().strong());
-        Plot::new(id)
-            .width(width)
-            .height((ui.available_height() - 6.0).max(120.0))
-            .legend(Legend::default())
-            .allow_scroll(false)
-            .show(ui, |p| {
-                for (k, (label, s)) in sims.iter().enumerate() {
-                    let colour = SIM_COLOURS[k % SIM_COLOURS.len()];
-                    let (x, y) = pick(&s.history);
-                    p.line(
-                        Line::new(label.clone(), thinned(x, y)).color(colour.gamma_multiply(0.5)),
+        let mut plot = Plot::new(id).width(width).height((ui.available_height() - 6.0).max(120.0));
+        if fit {
+            // One legend is enough: the colours are the same in every plot.
+            plot = plot.legend(Legend::default().position(egui_plot::Corner::RightTop));
+        }
+        plot.allow_scroll(false).show(ui, |p| {
+            for (k, (label, s)) in sims.iter().enumerate() {
+                let colour = SIM_COLOURS[k % SIM_COLOURS.len()];
+                let (x, y) = pick(&s.history);
+                p.line(Line::new(label.clone(), thinned(x, y)).color(colour.gamma_multiply(0.5)));
+                if let Some(c) = per_cycle(&s.history)
+                    && !c.is_empty()
+                {
+                    p.points(
+                        Points::new(format!("{label}, per cycle"), PlotPoints::new(c.to_vec()))
+                            .color(colour)
+                            .radius(2.5),
                     );
-                    if let Some(c) = per_cycle(&s.history)
-                        && !c.is_empty()
-                    {
-                        p.points(
-                            Points::new(format!("{label}, per cycle"), PlotPoints::new(c.to_vec()))
-                                .color(colour)
-                                .radius(2.5),
-                        );
-                    }
-                    if fit
-                        && let (Some(r), Some(first), Some(last)) = (
-                            &s.relaxation,
-                            s.history.cycle_nematic_order.first(),
-                            s.history.cycle_nematic_order.last(),
-                        )
-                    {
-                        let (x0, x1) = (first[0], last[0]);
-                        let curve: Vec<[f64; 2]> = (0..=100)
-                            .map(|m| {
-                                let x = x0 + (x1 - x0) * m as f64 / 100.0;
-                                let y =
-                                    r.a_inf + (r.a0 - r.a_inf) * (-(x - x0) / r.kappa_inv).exp();
-                                [x, y]
-                            })
-                            .collect();
-                        p.line(
-                            Line::new(
-                                format!("{label}: fit κ⁻¹ = {:.1}", r.kappa_inv),
-                                PlotPoints::new(curve),
-                            )
-                            .color(Color32::from_rgb(60, 60, 60))
-                            .width(2.0),
-                        );
-                    }
                 }
-            });
+                if fit
+                    && let (Some(r), Some(first), Some(last)) = (
+                        &s.relaxation,
+                        s.history.cycle_nematic_order.first(),
+                        s.history.cycle_nematic_order.last(),
+                    )
+                {
+                    let (x0, x1) = (first[0], last[0]);
+                    let curve: Vec<[f64; 2]> = (0..=100)
+                        .map(|m| {
+                            let x = x0 + (x1 - x0) * m as f64 / 100.0;
+                            let y = r.a_inf + (r.a0 - r.a_inf) * (-(x - x0) / r.kappa_inv).exp();
+                            [x, y]
+                        })
+                        .collect();
+                    p.line(
+                        Line::new(
+                            format!("{label}: fit κ⁻¹ = {:.1}", r.kappa_inv),
+                            PlotPoints::new(curve),
+                        )
+                        .color(Color32::from_rgb(60, 60, 60))
+                        .width(2.0),
+                    );
+                }
+            }
+        });
     });
 }
 

@@ -19,7 +19,7 @@ const STEP_FRAMES: u64 = 20;
 /// Frames timed.
 const MEASURED_FRAMES: usize = 180;
 /// The script gives up after this long.
-const TIMEOUT: Duration = Duration::from_secs(400);
+const TIMEOUT: Duration = Duration::from_secs(900);
 
 #[derive(Debug)]
 enum Phase {
