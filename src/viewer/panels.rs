@@ -254,22 +254,28 @@ fn thinned(x: &[f64], y: &[f64]) -> PlotPoints<'static> {
     let n = x.len().min(y.len());
     let stride = n.div_ceil(PLOT_POINTS).max(1);
     let mut pts: Vec<[f64; 2]> = (0..n).step_by(stride).map(|k| [x[k], y[k]]).collect();
-    if n > 0 && (n - 1) % stride != 0 {
+    if n > 0 && !(n - 1).is_multiple_of(stride) {
         pts.push([x[n - 1], y[n - 1]]);
     }
     PlotPoints::new(pts)
 }
 
+/// One plot: its id, title, and whether it shows the fitted relaxation (and the legend).
+struct PlotSpec<'a> {
+    id: &'a str,
+    title: &'a str,
+    fit: bool,
+}
+
 fn series_plot(
     ui: &mut egui::Ui,
-    id: &str,
-    title: &str,
+    spec: PlotSpec<'_>,
     width: f32,
     sims: &[(String, &Snapshot)],
     pick: impl Fn(&History) -> (&[f64], &[f64]),
     per_cycle: impl Fn(&History) -> Option<&[[f64; 2]]>,
-    fit: bool,
 ) {
+    let PlotSpec { id, title, fit } = spec;
     ui.vertical(|ui| {
         ui.label(RichText::new(title).small().strong());
         let mut plot = Plot::new(id).width(width).height((ui.available_height() - 6.0).max(120.0));
@@ -335,48 +341,39 @@ pub fn plots_ui(ui: &mut egui::Ui, state: &ViewerState) {
     ui.horizontal(|ui| {
         series_plot(
             ui,
-            "plot-s2",
-            "nematic order S2 vs γ_acc",
+            PlotSpec { id: "plot-s2", title: "nematic order S2 vs γ_acc", fit: true },
             width,
             &sims,
             |h| (&h.accumulated_strain, &h.nematic_order),
             |h| Some(&h.cycle_nematic_order),
-            true,
         );
         series_plot(
             ui,
-            "plot-theta",
-            "mean angle θ(e·ŷ) (°) vs γ_acc",
+            PlotSpec { id: "plot-theta", title: "mean angle θ(e·ŷ) (°) vs γ_acc", fit: false },
             width,
             &sims,
             |h| (&h.accumulated_strain, &h.mean_angle_deg),
             |h| Some(&h.cycle_mean_angle),
-            false,
         );
         series_plot(
             ui,
-            "plot-phi",
-            "packing fraction φ vs γ_acc",
+            PlotSpec { id: "plot-phi", title: "packing fraction φ vs γ_acc", fit: false },
             width,
             &sims,
             |h| (&h.accumulated_strain, &h.packing_fraction),
             |_| None,
-            false,
         );
         series_plot(
             ui,
-            "plot-z",
-            "contact number Z vs γ_acc",
+            PlotSpec { id: "plot-z", title: "contact number Z vs γ_acc", fit: false },
             width,
             &sims,
             |h| (&h.accumulated_strain, &h.contact_number),
             |_| None,
-            false,
         );
         series_plot(
             ui,
-            "plot-lissajous",
-            "σxy/P vs γ (last 3 cycles)",
+            PlotSpec { id: "plot-lissajous", title: "σxy/P vs γ (last 3 cycles)", fit: false },
             width,
             &sims,
             |h| {
@@ -385,7 +382,6 @@ pub fn plots_ui(ui: &mut egui::Ui, state: &ViewerState) {
                 (&h.strain[from..], &h.stress_ratio[from..])
             },
             |_| None,
-            false,
         );
     });
 }

@@ -12,18 +12,13 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
 /// How fast the worker steps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Speed {
     /// This many steps per displayed frame (the worker waits for the UI to take each snapshot).
     StepsPerFrame(u32),
     /// Step continuously, publishing a snapshot about every display frame (16 ms).
+    #[default]
     Fastest,
-}
-
-impl Default for Speed {
-    fn default() -> Self {
-        Speed::Fastest
-    }
 }
 
 /// A command from the UI to a worker. Commands are applied between steps, in order.

@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::sync::mpsc::{self, Receiver, Sender};
 
 /// Size of screenshots and movie frames.
 pub const RECORD_SIZE: [u32; 2] = [1280, 720];
@@ -111,11 +111,8 @@ impl Recorder {
     /// Messages from the thread since the last call.
     pub fn messages(&self) -> Vec<String> {
         let mut out = Vec::new();
-        loop {
-            match self.rx.try_recv() {
-                Ok(m) => out.push(m),
-                Err(TryRecvError::Empty | TryRecvError::Disconnected) => break,
-            }
+        while let Ok(m) = self.rx.try_recv() {
+            out.push(m);
         }
         out
     }

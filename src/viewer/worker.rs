@@ -711,8 +711,10 @@ impl Worker {
 
     /// Capture the current state and publish it.
     fn publish(&mut self) {
-        if let Some(system) = &mut self.system {
-            if self.stale || self.frame.is_none() {
+        if let Some(system) = &mut self.system
+            && (self.stale || self.frame.is_none())
+        {
+            {
                 let now = system.steps();
                 let (t0, s0) = self.rate_clock;
                 let dt = t0.elapsed().as_secs_f64();
