@@ -46,6 +46,16 @@ fn scripted_view(name: &str, args: &[&str]) -> Option<(serde_json::Value, Vec<u8
         .unwrap_or_else(|e| panic!("no report {}: {e}\n{stderr}", report.display()));
     let json: serde_json::Value = serde_json::from_str(&text).expect("report is JSON");
     assert!(json.get("timeout").is_none(), "the script timed out: {json}\n{stderr}");
+    // The screenshot button (off-screen renderer) and the .rrd recording, in the working
+    // directory.
+    let shot = dir.join("arrest-view-screenshot-1.png");
+    let shot = image::open(&shot).unwrap_or_else(|e| panic!("{}: {e}\n{json}", shot.display()));
+    assert_eq!((shot.width(), shot.height()), (1280, 720));
+    if cfg!(feature = "rrd") {
+        let rrd = dir.join("arrest-view-recording-1.rrd");
+        let len = std::fs::metadata(&rrd).map_or(0, |m| m.len());
+        assert!(len > 1000, "{} has {len} bytes\n{json}", rrd.display());
+    }
     let png = json["screenshot"].as_str().expect("a screenshot");
     let img = image::open(png).expect("screenshot PNG").to_rgba8();
     let size = [img.width(), img.height()];

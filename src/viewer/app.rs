@@ -7,7 +7,7 @@ use super::canvas::{self, CanvasScene, Hover, View};
 use super::panels;
 use super::protocol::{Command, Snapshot, Speed, WorkerStatus, next_free_path};
 use super::recorder::Recorder;
-use super::test_hook::TestHook;
+use super::test_hook::{Request, TestHook};
 use super::worker::{WorkerConfig, WorkerHandle};
 use crate::headless::demo::{SCENES, demo_presets};
 use crate::render::colormap::OrientationMap;
@@ -413,8 +413,18 @@ impl eframe::App for ViewerApp {
                 panels::hover_ui(ui, h);
             }
         });
-        if let Some(test) = &mut self.test {
-            test.frame(ui.ctx(), frame, &mut self.state);
+        let requests = match &mut self.test {
+            Some(test) => test.frame(ui.ctx(), frame, &mut self.state),
+            None => Vec::new(),
+        };
+        for r in requests {
+            match r {
+                Request::Screenshot => self.screenshot(),
+                #[cfg(feature = "rrd")]
+                Request::ToggleRrd => self.state.toggle_rrd(),
+                #[cfg(not(feature = "rrd"))]
+                Request::ToggleRrd => {}
+            }
         }
     }
 }

@@ -2,7 +2,8 @@
 //! simulation runs, it notes the step counts seen at two frames 20 frames apart, moves γ0 to
 //! [`TEST_STRAIN_AMPLITUDE`] and counts the snapshots until the change shows, measures frame
 //! times over [`MEASURED_FRAMES`] frames, takes a screenshot of the window (`<file>.png`), writes
-//! the JSON report and closes the window. Not for users: nothing in the UI refers to it.
+//! the JSON report and closes the window. On the way it presses "screenshot (PNG)" and "record to
+//! .rrd" (the recording is closed when the window closes). Not for users: nothing in the UI refers to it.
 
 use super::app::ViewerState;
 use super::protocol::{Command, WorkerStatus};
@@ -20,6 +21,15 @@ const STEP_FRAMES: u64 = 20;
 const MEASURED_FRAMES: usize = 180;
 /// The script gives up after this long.
 const TIMEOUT: Duration = Duration::from_secs(900);
+
+/// What the script asks the app to do (through the same paths as the buttons).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Request {
+    /// The "screenshot (PNG)" button (off-screen renderer, recorder thread).
+    Screenshot,
+    /// The "record to .rrd" button.
+    ToggleRrd,
+}
 
 #[derive(Debug)]
 enum Phase {
@@ -59,15 +69,21 @@ impl TestHook {
         state.sims.iter().map(|s| s.latest.as_ref().map_or(0, |l| l.step)).collect()
     }
 
-    /// Called at the end of every frame.
-    pub fn frame(&mut self, ctx: &egui::Context, frame: &eframe::Frame, state: &mut ViewerState) {
+    /// Called at the end of every frame; returns what the app should do for the script.
+    pub fn frame(
+        &mut self,
+        ctx: &egui::Context,
+        frame: &eframe::Frame,
+        state: &mut ViewerState,
+    ) -> Vec<Request> {
+        let mut requests = Vec::new();
         self.frame += 1;
         ctx.request_repaint();
         if self.started.elapsed() > TIMEOUT && !matches!(self.phase, Phase::Done) {
             self.report.insert("timeout".into(), json!(true));
             self.report.insert("phase".into(), json!(format!("{:?}", self.phase)));
             self.finish(ctx, state);
-            return;
+            return requests;
         }
         match &mut self.phase {
             Phase::WaitRunning => {
@@ -92,6 +108,8 @@ impl TestHook {
                     let sent = state.sims.iter().map(|s| s.received).collect();
                     state.controls.strain_amplitude = TEST_STRAIN_AMPLITUDE;
                     state.broadcast(Command::SetStrainAmplitude(TEST_STRAIN_AMPLITUDE));
+                    requests.push(Request::Screenshot);
+                    requests.push(Request::ToggleRrd);
                     let n = state.sims.len();
                     self.phase = Phase::Change { sent, snapshots: vec![0; n], seen: vec![None; n] };
                 }
@@ -150,7 +168,7 @@ impl TestHook {
                         *slot.lock().unwrap_or_else(|e| e.into_inner()) = Some(img);
                     });
                     *requested = true;
-                    return;
+                    return requests;
                 }
                 let taken = self.image.lock().unwrap_or_else(|e| e.into_inner()).take();
                 if let Some(img) = taken {
@@ -174,6 +192,7 @@ impl TestHook {
             }
             Phase::Done => {}
         }
+        requests
     }
 
     fn finish(&mut self, ctx: &egui::Context, state: &ViewerState) {
@@ -190,6 +209,7 @@ impl TestHook {
         self.report.insert("particles".into(), json!(particles));
         self.report.insert("sims".into(), json!(state.sims.len()));
         self.report.insert("frames".into(), json!(self.frame));
+        self.report.insert("messages".into(), json!(state.messages));
         if let Err(e) = self.write() {
             eprintln!("error: {e:#}");
         }
