@@ -300,3 +300,49 @@ pub fn canvas_ui(
         wall: part.wall,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::frame::ParticleShape;
+
+    fn frame() -> FrameSnapshot {
+        let p = |x: f32, y: f32, theta: f32| ParticleShape {
+            x,
+            y,
+            a: 1.0,
+            b: 0.25,
+            dir: [theta.cos(), theta.sin()],
+            contacts: 2,
+            wall: false,
+        };
+        FrameSnapshot {
+            lx: 10.0,
+            y_range: [0.0, 10.0],
+            particles: vec![p(2.0, 5.0, 0.0), p(9.6, 3.0, std::f32::consts::FRAC_PI_2)],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_particle_under_a_point_includes_rotation_and_periodic_images() {
+        let f = frame();
+        assert_eq!(particle_at(&f, [2.9, 5.0]), Some(0), "inside along the major axis");
+        assert_eq!(particle_at(&f, [2.0, 5.4]), None, "outside across the minor axis");
+        assert_eq!(particle_at(&f, [9.6, 3.9]), Some(1), "rotated by 90°");
+        assert_eq!(particle_at(&f, [-0.4, 3.0]), Some(1), "periodic image across x = 0");
+    }
+
+    #[test]
+    fn zoom_keeps_the_world_point_under_the_pointer() {
+        let f = frame();
+        let view = PixelRect { x: 100.0, y: 50.0, w: 400.0, h: 400.0 };
+        let whole = View::default().camera(&f);
+        assert_eq!(whole.world_at(&f, view, 300.0, 250.0), [5.0, 5.0]);
+        assert_eq!(whole.world_at(&f, view, 100.0, 50.0), [0.0, 10.0], "top-left is y max");
+        let zoomed = View { zoom: 4.0, pan: [1.0, -2.0] }.camera(&f);
+        let ([x0, x1], [y0, y1]) = zoomed.window(&f);
+        assert_eq!(([x0, x1], [y0, y1]), ([4.75, 7.25], [1.75, 4.25]));
+        assert_eq!(zoomed.world_at(&f, view, 300.0, 250.0), [6.0, 3.0]);
+    }
+}
