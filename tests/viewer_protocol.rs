@@ -148,3 +148,19 @@ fn load_preset_replaces_the_scene() {
     assert_eq!(s.step, 0);
     assert!(s.seq > first.seq);
 }
+
+#[test]
+fn steps_per_frame_does_that_many_steps_per_snapshot_taken() {
+    let w = worker("speed", false);
+    ready(&w, WorkerStatus::Running);
+    assert!(w.send(Command::SetSpeed(Speed::StepsPerFrame(3))));
+    // Let the mode take hold, then compare consecutive snapshots the "UI" takes.
+    std::thread::sleep(Duration::from_millis(100));
+    let _ = w.latest();
+    let mut last = w.wait_for(WAIT, |_| true).expect("a snapshot").step;
+    for _ in 0..5 {
+        let s = w.wait_for(WAIT, |_| true).expect("a snapshot");
+        assert_eq!(s.step, last + 3, "3 steps per taken snapshot");
+        last = s.step;
+    }
+}

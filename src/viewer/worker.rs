@@ -714,35 +714,33 @@ impl Worker {
         if let Some(system) = &mut self.system
             && (self.stale || self.frame.is_none())
         {
-            {
-                let now = system.steps();
-                let (t0, s0) = self.rate_clock;
-                let dt = t0.elapsed().as_secs_f64();
-                if dt >= 0.25 {
-                    self.steps_per_sec = now.saturating_sub(s0) as f64 / dt;
-                    self.rate_clock = (Instant::now(), now);
-                }
-                let sample = self.last_sample.unwrap_or_else(|| {
-                    let w = Window::new(system, self.preset.measure.wall_exclusion);
-                    instant::sample(system, &w, MeasureSet::ALL)
-                });
-                let mut info = frame_info(&self.preset, &self.label, self.live.friction, &sample);
-                info.strain_amplitude = self.live.strain_amplitude;
-                info.viscous_number = self.live.viscous_number;
-                info.accumulated_strain = system.accumulated_strain();
-                let options = CaptureOptions { contacts: true, forces: self.forces };
-                let frame = FrameSnapshot::capture(system, options, info);
-                let b = system.minor_semi_axes().to_vec();
-                let mut max_overlap = vec![0.0f32; system.n_total()];
-                for c in system.contacts() {
-                    let r = (c.overlap / (b[c.i] + b[c.j])) as f32;
-                    max_overlap[c.i] = max_overlap[c.i].max(r);
-                    max_overlap[c.j] = max_overlap[c.j].max(r);
-                }
-                self.frame = Some(Arc::new(frame));
-                self.extras = Arc::new(ParticleExtras { max_overlap });
-                self.stale = false;
+            let now = system.steps();
+            let (t0, s0) = self.rate_clock;
+            let dt = t0.elapsed().as_secs_f64();
+            if dt >= 0.25 {
+                self.steps_per_sec = now.saturating_sub(s0) as f64 / dt;
+                self.rate_clock = (Instant::now(), now);
             }
+            let sample = self.last_sample.unwrap_or_else(|| {
+                let w = Window::new(system, self.preset.measure.wall_exclusion);
+                instant::sample(system, &w, MeasureSet::ALL)
+            });
+            let mut info = frame_info(&self.preset, &self.label, self.live.friction, &sample);
+            info.strain_amplitude = self.live.strain_amplitude;
+            info.viscous_number = self.live.viscous_number;
+            info.accumulated_strain = system.accumulated_strain();
+            let options = CaptureOptions { contacts: true, forces: self.forces };
+            let frame = FrameSnapshot::capture(system, options, info);
+            let b = system.minor_semi_axes().to_vec();
+            let mut max_overlap = vec![0.0f32; system.n_total()];
+            for c in system.contacts() {
+                let r = (c.overlap / (b[c.i] + b[c.j])) as f32;
+                max_overlap[c.i] = max_overlap[c.i].max(r);
+                max_overlap[c.j] = max_overlap[c.j].max(r);
+            }
+            self.frame = Some(Arc::new(frame));
+            self.extras = Arc::new(ParticleExtras { max_overlap });
+            self.stale = false;
         }
         self.seq += 1;
         let snapshot = self.snapshot_base();
