@@ -173,6 +173,7 @@ struct Sampler {
     /// θ of the cycle's samples (for the cycle mean).
     cycle_theta: Vec<f64>,
     /// Frames logged to the recording every 0.1 of accumulated strain.
+    #[cfg_attr(not(feature = "rrd"), allow(dead_code))]
     next_rrd_frame: f64,
 }
 
