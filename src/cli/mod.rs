@@ -10,6 +10,8 @@ pub mod demo;
 pub mod run;
 #[cfg(feature = "render")]
 pub mod snapshot;
+#[cfg(feature = "gui")]
+pub mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -44,6 +46,10 @@ pub enum Command {
     /// Render a saved state to a PNG.
     #[cfg(feature = "render")]
     Snapshot(snapshot::SnapshotArgs),
+    /// The interactive viewer: live orientational arrest with γ0 and μp on sliders (no preset:
+    /// frictionless vs frictional side by side).
+    #[cfg(feature = "gui")]
+    View(view::ViewArgs),
 }
 
 /// A user input error: reported with exit code 2.
@@ -70,6 +76,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(args) => compare::run(args),
         #[cfg(feature = "render")]
         Command::Snapshot(args) => snapshot::run(args),
+        #[cfg(feature = "gui")]
+        Command::View(args) => view::run(args),
     }
 }
 
