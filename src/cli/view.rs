@@ -7,8 +7,8 @@ use std::path::PathBuf;
 /// Options of `arrest view`.
 #[derive(Debug, Args)]
 pub struct ViewArgs {
-    /// A built-in preset (`arrest presets` lists them); none opens the frictionless vs
-    /// frictional comparison.
+    /// A built-in preset (`arrest presets` lists them) or a preset file; none opens the
+    /// frictionless vs frictional comparison.
     pub preset: Option<String>,
     /// Directory caching prepared packings.
     #[arg(long, default_value = ".arrest-cache")]

@@ -13,9 +13,8 @@ use crate::headless::demo::{SCENES, demo_presets};
 use crate::render::colormap::OrientationMap;
 use crate::render::{ColourMode, SceneStyle};
 use crate::scene::Preset;
-use crate::scene::builtin::builtin;
 use crate::scene::preset::PreparationKind;
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
@@ -82,9 +81,9 @@ pub struct ViewerState {
     repaint: egui::Context,
 }
 
+/// A built-in preset by name, or a preset file by path, with the overrides applied.
 fn load_builtin(name: &str, sets: &[String]) -> Result<Preset> {
-    let text = builtin(name).with_context(|| format!("no built-in preset named {name}"))?;
-    Preset::from_toml(text, sets).map_err(|e| anyhow!("preset {name}: {e}"))
+    crate::cli::run::resolve_preset(Some(name), sets)
 }
 
 impl ViewerState {

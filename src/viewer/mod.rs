@@ -20,14 +20,13 @@ pub mod worker;
 pub use app::{Scene, ViewerState};
 
 use crate::cli::UsageError;
-use crate::scene::builtin::builtin;
 use anyhow::Result;
 use std::path::PathBuf;
 
 /// What to open.
 #[derive(Clone, Debug, Default)]
 pub struct ViewOptions {
-    /// A built-in preset (None: the comparison).
+    /// A built-in preset or a preset file (None: the comparison).
     pub preset: Option<String>,
     /// Cache of prepared states.
     pub cache: Option<PathBuf>,
@@ -56,16 +55,8 @@ fn has_display() -> bool {
 pub fn run(options: ViewOptions) -> Result<()> {
     let scene = match options.preset.as_deref() {
         None | Some("comparison") => Scene::Comparison,
-        Some(name) => {
-            if builtin(name).is_none() {
-                return Err(UsageError(format!(
-                    "no built-in preset named {name} (see `arrest presets`; with no preset, \
-                     `arrest view` opens the frictionless/frictional comparison)"
-                ))
-                .into());
-            }
-            Scene::Single(name.to_string())
-        }
+        // A built-in name or a preset file; checked with the overrides just below.
+        Some(name) => Scene::Single(name.to_string()),
     };
     // Bad presets and overrides are usage errors, reported before any window opens.
     ViewerState::presets_of(&scene, &options.sets).map_err(|e| UsageError(format!("{e:#}")))?;
