@@ -70,7 +70,7 @@ impl Mp4Writer {
                 "rgba",
             ])
             .args(["-s", &format!("{}x{}", size[0], size[1]), "-r", &fps.to_string(), "-i", "-"])
-            .args(["-c:v", "libx264", "-preset", "ultrafast", "-crf", "20", "-pix_fmt", "yuv420p"])
+            .args(["-c:v", "libx264", "-preset", "superfast", "-crf", "20", "-pix_fmt", "yuv420p"])
             .args(["-movflags", "+faststart"])
             .arg(&partial)
             .stdin(Stdio::piped())
