@@ -347,6 +347,10 @@ impl ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let fresh = self.state.poll();
         if let Some(r) = &self.recorder {
@@ -364,7 +368,12 @@ impl eframe::App for ViewerApp {
         }
 
         let movie = self.recording_movie();
+        // Panels without a fill: the window is cleared to the panel colour instead (see
+        // `clear_color`), so no pixel is shaded twice just for a background — on a software
+        // rasterizer the frame cost is proportional to the pixels shaded.
+        let panel_frame = egui::Frame::side_top_panel(ui.style()).fill(egui::Color32::TRANSPARENT);
         let actions = egui::Panel::left("controls")
+            .frame(panel_frame)
             .resizable(false)
             .exact_size(290.0)
             .show(ui, |ui| {
@@ -380,6 +389,7 @@ impl eframe::App for ViewerApp {
             }
         }
         egui::Panel::bottom("plots")
+            .frame(panel_frame)
             .resizable(true)
             .min_size(160.0)
             .default_size(240.0)

@@ -126,6 +126,12 @@ impl TestHook {
                     }
                 }
                 if seen.iter().all(Option::is_some) {
+                    // ARREST_VIEW_TEST_PAUSED: time the frames with the simulations paused (what
+                    // the UI alone costs).
+                    if std::env::var_os("ARREST_VIEW_TEST_PAUSED").is_some_and(|v| !v.is_empty()) {
+                        state.broadcast(Command::Pause);
+                        self.report.insert("measured_paused".into(), json!(true));
+                    }
                     self.report.insert("gamma0_requested".into(), json!(TEST_STRAIN_AMPLITUDE));
                     self.report.insert("gamma0_seen".into(), json!(seen));
                     self.report.insert("snapshots_until_seen".into(), json!(snapshots));
