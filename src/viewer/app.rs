@@ -10,7 +10,7 @@ use super::recorder::Recorder;
 use super::test_hook::{Request, TestHook};
 use super::worker::{WorkerConfig, WorkerHandle};
 use crate::headless::demo::{SCENES, demo_presets};
-use crate::render::colormap::OrientationMap;
+use crate::render::colormap::{self, OrientationMap};
 use crate::render::{ColourMode, SceneStyle};
 use crate::scene::Preset;
 use crate::scene::preset::PreparationKind;
@@ -347,8 +347,11 @@ impl ViewerApp {
 }
 
 impl eframe::App for ViewerApp {
-    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
-        visuals.panel_fill.to_normalized_gamma_f32()
+    fn clear_color(&self, _visuals: &egui::Visuals) -> [f32; 4] {
+        // The scene background, which the light theme's panel colour (#f8f8f8) all but equals:
+        // panels and canvas are drawn without fills of their own.
+        crate::render::overlay::to_color32(colormap::hex(colormap::BACKGROUND_SRGB))
+            .to_normalized_gamma_f32()
     }
 
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {

@@ -10,7 +10,7 @@
 //! (points × pixels_per_point); world y points up.
 
 use crate::measure::frame::FrameSnapshot;
-use crate::render::colormap::{self, OrientationMap};
+use crate::render::colormap::OrientationMap;
 use crate::render::overlay::{self, FrameLayout};
 use crate::render::scene::{Camera, PixelRect, world_aspect};
 use crate::render::{SceneRenderer, SceneStyle};
@@ -220,8 +220,8 @@ pub fn canvas_ui(
 ) -> Option<Hover> {
     let size = ui.available_size().max(Vec2::splat(64.0));
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
-    let bg = overlay::to_color32(colormap::hex(colormap::BACKGROUND_SRGB));
-    ui.painter().rect_filled(rect, 0.0, bg);
+    // The canvas background is the window's clear colour (`ViewerApp::clear_color`): no pixel
+    // is shaded just to paint it.
     let frames: Vec<&FrameSnapshot> = scenes.iter().map(|s| s.frame.as_ref()).collect();
     if frames.is_empty() {
         return None;

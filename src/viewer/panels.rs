@@ -278,7 +278,10 @@ fn series_plot(
     let PlotSpec { id, title, fit } = spec;
     ui.vertical(|ui| {
         ui.label(RichText::new(title).small().strong());
-        let mut plot = Plot::new(id).width(width).height((ui.available_height() - 6.0).max(120.0));
+        let mut plot = Plot::new(id)
+            .show_background(false)
+            .width(width)
+            .height((ui.available_height() - 6.0).max(120.0));
         if fit {
             // One legend is enough: the colours are the same in every plot.
             plot = plot.legend(Legend::default().position(egui_plot::Corner::RightTop));
