@@ -14,10 +14,11 @@ use super::units::FLUID_VISCOSITY;
 use serde::Serialize;
 use std::f64::consts::PI;
 
-/// Contacts of the most crowded particle assumed by the margin. In the dense packings of these
-/// particles no particle was seen with more than 7 contacts (docs/STABILITY.md), and the
-/// Gershgorin-style bound 2 Z_max k_n/ζ_min already overestimates the stiffest mode, so the
-/// margin errs safe.
+/// Contacts of the most crowded particle assumed by the margin. Prepared packings have up to
+/// 6–11 contacts on their most crowded particle (mean 2.7–5.6; docs/STABILITY.md), but the bound
+/// 2 Z_max k_n/ζ_min also assumes every contact acts along the most mobile direction at once, and
+/// sheared packings were measured to blow up only at 4–6× the step it allows; 8 keeps the paper's
+/// δt = 0.1 t0 allowed for discs (margin 1.25) while staying safe.
 pub const MAX_CONTACTS: f64 = 8.0;
 
 /// Largest λδt of Heun's (and Euler's) stability interval on the negative real axis.
