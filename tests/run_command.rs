@@ -312,7 +312,7 @@ fn a_tripped_guard_stops_the_run_keeps_its_files_and_saves_the_last_good_state()
         assert!(out_dir.join(f).exists(), "{f} missing");
     }
     assert!(!out_dir.join("summary.json").exists());
-    // The last good state loads as a preparation and continues with a sensible guard.
+    // The saved state loads as a preparation and continues with a sensible guard.
     let failed = out_dir.join("failed-state.bin");
     let again = dir.join("again");
     run_ok(&[

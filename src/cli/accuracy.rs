@@ -50,15 +50,11 @@ pub struct AccuracyArgs {
     /// No progress messages.
     #[arg(long)]
     pub quiet: bool,
-    /// Directory caching prepared packings.
-    #[arg(long, default_value = ".arrest-cache")]
-    pub cache: PathBuf,
+    #[command(flatten)]
+    pub cache: super::CacheArgs,
     /// Only redraw accuracy.png/svg of the finished study in --out from its accuracy.json.
     #[arg(long)]
     pub replot: bool,
-    /// Do not use or fill the preparation cache.
-    #[arg(long)]
-    pub no_cache: bool,
 }
 
 /// Run `arrest accuracy`.
@@ -139,7 +135,7 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
         settle_t0: args.settle,
         threads,
         quiet: args.quiet,
-        cache: if args.no_cache { None } else { Some(args.cache) },
+        cache: args.cache.dir(),
     };
     run_accuracy(&preset, &opts, &out)
 }

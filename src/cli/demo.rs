@@ -26,12 +26,8 @@ pub struct DemoArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Directory caching prepared packings.
-    #[arg(long, default_value = ".arrest-cache")]
-    pub cache: PathBuf,
-    /// Do not use or fill the preparation cache.
-    #[arg(long)]
-    pub no_cache: bool,
+    #[command(flatten)]
+    pub cache: super::CacheArgs,
 }
 
 /// Run `arrest demo`.
@@ -47,7 +43,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         quiet: args.quiet,
         size,
         fps: args.fps,
-        cache: (!args.no_cache).then_some(args.cache),
+        cache: args.cache.dir(),
         sets: args.set,
     };
     run_demo(&opts)

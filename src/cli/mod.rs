@@ -52,6 +52,24 @@ pub enum Command {
     View(view::ViewArgs),
 }
 
+/// The preparation-cache options every preparing command shares.
+#[derive(Debug, clap::Args)]
+pub struct CacheArgs {
+    /// Directory caching prepared packings (reused by presets with the same preparation).
+    #[arg(long, default_value = ".arrest-cache")]
+    pub cache: std::path::PathBuf,
+    /// Do not use or fill the preparation cache.
+    #[arg(long)]
+    pub no_cache: bool,
+}
+
+impl CacheArgs {
+    /// The cache directory, unless turned off.
+    pub fn dir(&self) -> Option<std::path::PathBuf> {
+        (!self.no_cache).then(|| self.cache.clone())
+    }
+}
+
 /// A user input error: reported with exit code 2.
 #[derive(Debug)]
 pub struct UsageError(pub String);

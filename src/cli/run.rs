@@ -32,12 +32,8 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Directory caching prepared packings (reused by presets with the same preparation).
-    #[arg(long, default_value = ".arrest-cache")]
-    pub cache: PathBuf,
-    /// Do not use or fill the preparation cache.
-    #[arg(long)]
-    pub no_cache: bool,
+    #[command(flatten)]
+    pub cache: super::CacheArgs,
     /// Write numbered PNG frames into DIR.
     #[arg(long, value_name = "DIR")]
     pub png: Option<PathBuf>,
@@ -157,11 +153,22 @@ pub fn run(args: RunArgs) -> Result<()> {
     {
         return Err(UsageError("--threads must be at least 1".into()).into());
     }
-    let cache = if args.no_cache { None } else { Some(args.cache.clone()) };
+    let cache = args.cache.dir();
     let stats = if let Some(dir) = &args.resume {
         if !dir.join("checkpoint.bin").exists() {
             return Err(
                 UsageError(format!("{} holds no checkpoint to resume", dir.display())).into()
+            );
+        }
+        // Frames, movies and recordings are not continued (a movie cannot be appended to):
+        // say so rather than leave them silently short.
+        if let Ok(text) = std::fs::read_to_string(dir.join("preset.toml"))
+            && let Ok(preset) = Preset::from_toml(&text, &[])
+            && OutputOptions::from_preset(&preset).is_ok_and(|o| !o.is_empty())
+        {
+            eprintln!(
+                "note: --resume continues the data files only; the run's [output] frames, movie \
+                 and recording stop at the interruption"
             );
         }
         let stats = run::resume(dir, args.threads, args.quiet, Vec::new())?;

@@ -2,7 +2,6 @@
 
 use anyhow::Result;
 use clap::Args;
-use std::path::PathBuf;
 
 /// Options of `arrest view`.
 #[derive(Debug, Args)]
@@ -10,12 +9,8 @@ pub struct ViewArgs {
     /// A built-in preset (`arrest presets` lists them) or a preset file; none opens the
     /// frictionless vs frictional comparison.
     pub preset: Option<String>,
-    /// Directory caching prepared packings.
-    #[arg(long, default_value = ".arrest-cache")]
-    pub cache: PathBuf,
-    /// Prepare every packing afresh (no cache).
-    #[arg(long)]
-    pub no_cache: bool,
+    #[command(flatten)]
+    pub cache: super::CacheArgs,
     /// Override a preset key, e.g. `--set particles.count=100` (repeatable; applies to both
     /// scenes of the comparison).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -26,7 +21,7 @@ pub struct ViewArgs {
 pub fn run(args: ViewArgs) -> Result<()> {
     crate::viewer::run(crate::viewer::ViewOptions {
         preset: args.preset,
-        cache: (!args.no_cache).then_some(args.cache),
+        cache: args.cache.dir(),
         sets: args.sets,
     })
 }

@@ -54,11 +54,8 @@ impl<T> Shared<T> {
 
 fn threads_for(len: usize) -> usize {
     let threads = rayon::current_num_threads();
-    if threads <= 1 || len < 2 * MIN_ITEMS_PER_THREAD {
-        1
-    } else {
-        threads.min(len / MIN_ITEMS_PER_THREAD)
-    }
+    let min = min_items_per_thread();
+    if threads <= 1 || len < 2 * min { 1 } else { threads.min(len / min) }
 }
 
 /// Run `body(t, lo, hi)` for each thread's range of `len` items and reduce the reports.

@@ -4,9 +4,11 @@
 //! methods' stability regions cross the negative real axis at −2). In a packing the stiffest
 //! mode is about λ_max = 2 Z_max k_n/ζ_min: a particle squeezed by Z_max contacts, moving along
 //! its most mobile direction (ζ_min = 3π η_f min(c_fa, c_fb)). Rotation has its own mode: a
-//! contact at the tip (lever arm a) gives a torque stiffness k_n a² against a rotational drag
-//! 4π η_f a b c_Mr, λ_rot = 2 Z_max k_n α/(4π η_f c_Mr). The margin is 2/(λ_max δt): above 1 the
-//! step is stable.
+//! contact force with the largest possible lever arm a (a tangential spring at the tip has
+//! k_t a²; a normal force's arm is at most a − b) is bounded, deliberately on the safe side, by a
+//! torque stiffness k_n a² against the rotational drag 4π η_f a b c_Mr:
+//! λ_rot = 2 Z_max k_n α/(4π η_f c_Mr). Rates are in 1/time (units η_f/P, MODEL.md); the margin
+//! 2/(λ_max δt) is dimensionless: above 1 the step is stable.
 
 use super::drag::ChwangWu;
 use super::params::{Derived, ModelParams};

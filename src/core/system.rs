@@ -714,8 +714,11 @@ impl System {
     // ----- stepping --------------------------------------------------------------------------
 
     /// Advance one time step. If the step produced a non-finite value or tripped a guard (see
-    /// [`System::set_guards`]), it is undone — the system stays at the last good state — and the
-    /// error names the step, the particle or pair, and the quantity.
+    /// [`System::set_guards`]), it is undone — the system stays at the state the step started
+    /// from, which is finite — and the error names the step, the particle or pair, and the
+    /// quantity. The overlap guard sees the overlaps of every force evaluation of the step, the
+    /// first of which is the start state itself: a trip there means the start state (reached by
+    /// the previous step, whose own start is not kept) is the first one beyond the limit.
     pub fn step(&mut self) -> Result<(), CoreError> {
         if self.needs_rebuild() {
             self.rebuild();
@@ -723,13 +726,9 @@ impl System {
         let dt = self.derived.dt;
         let t0 = self.time;
         let walls_before = self.walls;
-        let last = match self.params.integrator {
-            Integrator::Euler => 0,
-            Integrator::Heun => 1,
-        };
+        let last = self.params.integrator.stages() - 1;
         let mut report = match self.params.integrator {
             Integrator::Euler => {
-                self.walls0 = self.walls.unwrap_or_default();
                 let mut r = if self.stage0_current {
                     self.particle_pass(0, Advance::Euler)
                 } else {
@@ -832,14 +831,16 @@ impl System {
         if let Some(limit) = self.guards.max_overlap_ratio
             && report.max_overlap_ratio > limit
         {
-            let stage = &self.stage[last];
+            // The pair, in whichever evaluation of the step it tripped.
             let mut worst = (0.0, 0, 0);
-            for k in 0..self.pairs.len() {
-                if stage.warm[k].in_contact() {
-                    let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
-                    let r = stage.contact[k].overlap / (self.b[i] + self.b[j]);
-                    if r > worst.0 {
-                        worst = (r, i, j);
+            for stage in &self.stage[..=last] {
+                for k in 0..self.pairs.len() {
+                    if stage.warm[k].in_contact() {
+                        let (i, j) = (self.pairs.i[k] as usize, self.pairs.j[k] as usize);
+                        let r = stage.contact[k].overlap / (self.b[i] + self.b[j]);
+                        if r > worst.0 {
+                            worst = (r, i, j);
+                        }
                     }
                 }
             }

@@ -294,7 +294,7 @@ impl Runner {
             o.sample(&mut self.system, k, &s)?;
         }
         if let Some(spc) = self.plan.samples_per_cycle {
-            self.cycle_buffer.push(cycle_sample(&s));
+            self.cycle_buffer.push(CycleSample::of(&s));
             if self.cycle_buffer.len() as u64 == spc + 1 {
                 let (index, c) = self.close_cycle(s.accumulated_strain)?;
                 for o in &mut self.observers {
@@ -423,7 +423,8 @@ impl Runner {
     }
 
     /// A step failed: keep what was written (flush the tables, close the observers' files), save
-    /// the last good state to `failed-state.bin`, and say where everything is.
+    /// the state the failing step started from (finite, see [`System::step`]) to
+    /// `failed-state.bin`, and say where everything is.
     fn fail(&mut self, error: anyhow::Error) -> anyhow::Error {
         let mut notes = Vec::new();
         if let Err(e) = self.timeseries.sync() {
@@ -454,11 +455,11 @@ impl Runner {
         );
         match saved {
             Ok(()) => message.push_str(&format!(
-                "; the last good state (step {}) is in {}",
+                "; the state the failing step started from (step {}) is in {}",
                 self.system.steps(),
                 path.display()
             )),
-            Err(e) => message.push_str(&format!("; saving the last good state failed: {e:#}")),
+            Err(e) => message.push_str(&format!("; saving that state failed: {e:#}")),
         }
         let r = &self.preset.run;
         message.push_str(&format!(
@@ -508,18 +509,6 @@ impl Runner {
             serde_json::to_string_pretty(&summary)?.as_bytes(),
         )?;
         Ok(())
-    }
-}
-
-fn cycle_sample(s: &Sample) -> CycleSample {
-    CycleSample {
-        time: s.time,
-        strain: s.strain,
-        shear_rate: s.shear_rate,
-        shear_stress: s.stress.shear(),
-        packing_fraction: s.packing_fraction,
-        contact_number: s.contact_number,
-        nematic_order: s.nematic_order,
     }
 }
 
@@ -705,6 +694,10 @@ pub fn resume(
         cycle_buffer,
         observers,
     };
+    // A checkpoint from before the gap guard existed: guard against the gap at resumption.
+    if runner.progress.initial_gap.is_none() {
+        runner.progress.initial_gap = runner.system.wall_gap();
+    }
     runner.arm_guards()?;
     let stats = super::with_pool(threads, || -> Result<RunStats> {
         let n = rayon::current_num_threads();

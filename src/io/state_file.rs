@@ -32,8 +32,8 @@ use std::io::Write;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ARRESTST";
-/// Current format version.
-pub const VERSION: u32 = 1;
+/// Current format version (2: 16-byte packed warm starts; version-1 files had 25 bytes per pair).
+pub const VERSION: u32 = 2;
 
 #[derive(Serialize, Deserialize)]
 struct Header {

@@ -30,6 +30,21 @@ pub struct CycleSample {
     pub nematic_order: f64,
 }
 
+impl CycleSample {
+    /// The part of an instantaneous sample that cycle averages use (τ = −σ_xy).
+    pub fn of(s: &crate::measure::instant::Sample) -> CycleSample {
+        CycleSample {
+            time: s.time,
+            strain: s.strain,
+            shear_rate: s.shear_rate,
+            shear_stress: s.stress.shear(),
+            packing_fraction: s.packing_fraction,
+            contact_number: s.contact_number,
+            nematic_order: s.nematic_order,
+        }
+    }
+}
+
 /// Averages over one oscillation period.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CycleAverages {

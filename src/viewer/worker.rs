@@ -246,6 +246,19 @@ fn live_of(preset: &Preset) -> LiveParams {
     }
 }
 
+/// The live parameters as the simulation itself has them — what snapshots and frames report,
+/// so that a change shows only once it has reached the system.
+fn live_in(system: &System) -> LiveParams {
+    let (strain_amplitude, viscous_number) = match system.drive().drive {
+        Drive::None => (None, None),
+        Drive::Steady { viscous_number } => (None, Some(viscous_number)),
+        Drive::Oscillatory { strain_amplitude, viscous_number } => {
+            (Some(strain_amplitude), Some(viscous_number))
+        }
+    };
+    LiveParams { strain_amplitude, friction: system.params().friction, viscous_number }
+}
+
 impl Worker {
     fn new(
         config: WorkerConfig,
@@ -627,21 +640,14 @@ impl Worker {
                     self.sampler.next_rrd_frame = s.accumulated_strain + 0.1;
                     let style = crate::render::SceneStyle::default();
                     let map = crate::render::colormap::OrientationMap::new();
-                    let info = frame_info(&self.preset, &self.label, self.live.friction, &s);
+                    let friction = system.params().friction;
+                    let info = frame_info(&self.preset, &self.label, friction, &s);
                     let f = FrameSnapshot::capture(system, CaptureOptions::default(), info);
                     r.log_frame(prefix, &s, &f, |k| style.srgb_of(&f.particles[k], &map))?;
                 }
             }
             if let Some(spc) = self.sampler.per_cycle {
-                self.sampler.cycle.push(CycleSample {
-                    time: s.time,
-                    strain: s.strain,
-                    shear_rate: s.shear_rate,
-                    shear_stress: s.stress.shear(),
-                    packing_fraction: s.packing_fraction,
-                    contact_number: s.contact_number,
-                    nematic_order: s.nematic_order,
-                });
+                self.sampler.cycle.push(CycleSample::of(&s));
                 if self.sampler.cycle.len() > 1 {
                     self.sampler.cycle_theta.push(s.mean_angle_deg);
                 }
@@ -693,7 +699,7 @@ impl Worker {
             preparation: self.preparation,
             step,
             accumulated_strain: acc,
-            params: self.live,
+            params: self.system.as_ref().map_or(self.live, live_in),
             steps_per_sec: self.steps_per_sec,
             frame: self.frame.clone(),
             extras: Arc::clone(&self.extras),
@@ -726,9 +732,10 @@ impl Worker {
                 let w = Window::new(system, self.preset.measure.wall_exclusion);
                 instant::sample(system, &w, MeasureSet::ALL)
             });
-            let mut info = frame_info(&self.preset, &self.label, self.live.friction, &sample);
-            info.strain_amplitude = self.live.strain_amplitude;
-            info.viscous_number = self.live.viscous_number;
+            let live = live_in(system);
+            let mut info = frame_info(&self.preset, &self.label, live.friction, &sample);
+            info.strain_amplitude = live.strain_amplitude;
+            info.viscous_number = live.viscous_number;
             info.accumulated_strain = system.accumulated_strain();
             let options = CaptureOptions { contacts: true, forces: self.forces };
             let frame = FrameSnapshot::capture(system, options, info);
