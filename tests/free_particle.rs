@@ -105,3 +105,28 @@ fn dragged_ellipse_moves_with_chwang_wu_mobility() {
     let expect = force / (3.0 * PI * drag.c_fa) * s.time();
     assert!((dist - expect).abs() < 1e-10 * expect, "{dist} {expect}");
 }
+
+#[test]
+fn a_spinning_disc_reports_its_current_orientation() {
+    // A free disc in steady shear turns at ω = −γ̇/2. Its stored direction is not integrated (no
+    // contact depends on it), so measurements and frames must read the direction from θ.
+    let rate = 1.0;
+    let mut s = free_system(
+        params(1.0, 1e3, 0.0, 0.1),
+        30.0,
+        &[ellipse(15.0, 0.0, 0.3, 0.5, 1.0)],
+        Drive::Steady { viscous_number: rate },
+    );
+    s.run(2000).unwrap();
+    let theta = s.positions()[0].theta;
+    assert!((theta - 0.3).abs() > 0.1, "the disc has turned: θ = {theta}");
+    let (c, sn) = s.direction(0);
+    assert!((c - theta.cos()).abs() < 1e-12 && (sn - theta.sin()).abs() < 1e-12);
+    let (order, angle) = arrest::measure::instant::orientation(&s, &[0]);
+    assert!((order - 1.0).abs() < 1e-12);
+    let (mut ex, mut ey) = (theta.cos(), theta.sin());
+    if ey < 0.0 {
+        (ex, ey) = (-ex, -ey);
+    }
+    assert!((angle - ex.atan2(ey).to_degrees()).abs() < 1e-9, "θ_e·ŷ = {angle}");
+}

@@ -459,9 +459,23 @@ impl System {
         self.n_mobile + self.n_bottom..self.n_total()
     }
 
-    /// Poses of all particles (x is not wrapped between pair-list rebuilds).
+    /// Poses of all particles (x is not wrapped between pair-list rebuilds). For discs the
+    /// stored (cos, sin) are not turned between rebuilds (no contact depends on them): read the
+    /// current direction through [`System::direction`].
     pub fn positions(&self) -> &[Pose] {
         &self.pose
+    }
+
+    /// The current major-axis direction e = (cos θ, sin θ) of particle `i`: the integrated one
+    /// for ellipses, re-derived from θ for discs, whose integration skips it.
+    pub fn direction(&self, i: usize) -> (f64, f64) {
+        let p = &self.pose[i];
+        if self.params.aspect_ratio == 1.0 {
+            let (sin, cos) = p.theta.sin_cos();
+            (cos, sin)
+        } else {
+            (p.cos, p.sin)
+        }
     }
 
     /// Major semi-axes.

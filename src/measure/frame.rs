@@ -121,7 +121,10 @@ impl FrameSnapshot {
                 y: p.y as f32,
                 a: a[k] as f32,
                 b: b[k] as f32,
-                dir: [p.cos as f32, p.sin as f32],
+                dir: {
+                    let (c, s) = system.direction(k);
+                    [c as f32, s as f32]
+                },
                 contacts: contacts[k],
                 wall: groups[k] != Group::Mobile,
             })

@@ -208,11 +208,10 @@ pub fn orientation(system: &System, inside: &[usize]) -> (f64, f64) {
     if inside.is_empty() {
         return (0.0, 0.0);
     }
-    let pos = system.positions();
     let (mut c2, mut s2, mut angle) = (0.0, 0.0, 0.0);
     for &i in inside {
-        // e = (cos θ, sin θ) as integrated; e^{2iθ} = (c² − s², 2cs).
-        let (mut ex, mut ey) = (pos[i].cos, pos[i].sin);
+        // e = (cos θ, sin θ); e^{2iθ} = (c² − s², 2cs).
+        let (mut ex, mut ey) = system.direction(i);
         c2 += ex * ex - ey * ey;
         s2 += 2.0 * ex * ey;
         if ey < 0.0 || (ey == 0.0 && ex < 0.0) {
