@@ -164,3 +164,46 @@ fn steps_per_frame_does_that_many_steps_per_snapshot_taken() {
         last = s.step;
     }
 }
+
+/// The viewer measures what `arrest run` measures: on the same preset and preparation, the
+/// worker's samples and cycle averages equal the headless run's timeseries.csv and cycles.csv.
+#[test]
+fn the_viewer_samples_the_headless_schedule() {
+    use arrest::headless::summary::Table;
+    let dir = std::env::temp_dir().join(format!("arrest-viewer-test-{}-run", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_arrest"))
+        .args(["run", "quick", "--no-cache", "--quiet", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("arrest runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ts = Table::read(&dir.join("timeseries.csv")).expect("timeseries.csv");
+    let cycles = Table::read(&dir.join("cycles.csv")).expect("cycles.csv");
+    let s2 = ts.column("nematic_order");
+    let strain = ts.column("accumulated_strain");
+    let cycle_s2 = cycles.column("nematic_order");
+    assert_eq!(cycle_s2.len(), 2, "quick runs two periods");
+
+    let config = WorkerConfig {
+        cache: None,
+        speed: Speed::StepsPerFrame(50),
+        ..WorkerConfig::new(quick(), "headless schedule")
+    };
+    let w = WorkerHandle::spawn(config, || {}).expect("worker starts");
+    let s = w
+        .wait_for(WAIT, |s| s.history.cycle_nematic_order.len() >= 2)
+        .expect("two cycles in the viewer");
+    assert!(s.history.len() >= s2.len(), "{} viewer samples", s.history.len());
+    for k in 0..s2.len() {
+        let (a, b) = (s.history.nematic_order[k], s2[k]);
+        assert!((a - b).abs() <= 1e-12 * b.abs(), "sample {k}: S2 {a} (viewer) vs {b} (run)");
+        let (a, b) = (s.history.accumulated_strain[k], strain[k]);
+        assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-9), "sample {k}: γ_acc {a} vs {b}");
+    }
+    for (k, c) in cycle_s2.iter().enumerate() {
+        let v = s.history.cycle_nematic_order[k][1];
+        assert!((v - c).abs() <= 1e-12 * c.abs(), "cycle {k}: S2 {v} (viewer) vs {c} (run)");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

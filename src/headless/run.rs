@@ -10,6 +10,7 @@
 //! files to the checkpoint and ends byte-identical to an uninterrupted one.
 
 use super::summary::{self, CYCLES_HEADER, HALFCYCLES_HEADER, TIMESERIES_HEADER, finite};
+use crate::core::drive::Drive;
 use crate::core::preparation::{self, PreparationRecord, Progress as PrepProgress};
 use crate::core::stability::stability;
 use crate::core::{Guards, System};
@@ -18,6 +19,7 @@ use crate::io::table::{Cell, CsvTable};
 use crate::measure::asymmetry::{forward_sign, half_cycle_stress};
 use crate::measure::cycle::{CycleAverages, CycleSample, cycle_averages};
 use crate::measure::instant::{self, MeasureSet, Sample, Window};
+use crate::measure::schedule::{CycleBuffer, SampleSchedule};
 use crate::scene::preset::{DriveKind, PreparationKind, Preset};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -73,15 +75,12 @@ struct RunProgress {
     initial_gap: Option<f64>,
 }
 
-/// The sampling plan of a preset.
+/// The sampling plan of a preset: its schedule (shared with the viewer) and where it ends.
 #[derive(Clone, Copy, Debug)]
 struct Plan {
-    /// Sample spacing in time (Some) or in accumulated strain (None, use `strain_every`).
-    time_every: Option<f64>,
-    strain_every: f64,
+    schedule: SampleSchedule,
     /// Index of the last sample.
     last_sample: u64,
-    samples_per_cycle: Option<u64>,
     rate_amplitude: f64,
     strain_amplitude: f64,
 }
@@ -90,58 +89,31 @@ impl Plan {
     fn new(preset: &Preset) -> Plan {
         let drive = preset.drive();
         let m = &preset.measure;
-        match preset.drive.kind {
+        let schedule = SampleSchedule::new(&drive, m.samples_per_cycle as u64, m.sample_every);
+        let last_sample = match preset.drive.kind {
             DriveKind::Oscillatory => {
-                let period = drive.period().unwrap_or(1.0);
-                let spc = m.samples_per_cycle as u64;
                 let per_cycle = 4.0 * preset.drive.strain_amplitude;
                 let cycles = ((preset.run.strain / per_cycle).round() as u64).max(1);
-                Plan {
-                    time_every: Some(period / spc as f64),
-                    strain_every: 0.0,
-                    last_sample: cycles * spc,
-                    samples_per_cycle: Some(spc),
-                    rate_amplitude: drive.shear_rate_amplitude(),
-                    strain_amplitude: preset.drive.strain_amplitude,
-                }
+                cycles * m.samples_per_cycle as u64
             }
-            DriveKind::Steady => Plan {
-                time_every: None,
-                strain_every: m.sample_every,
-                last_sample: ((preset.run.strain / m.sample_every).round() as u64).max(1),
-                samples_per_cycle: None,
-                rate_amplitude: drive.shear_rate_amplitude(),
-                strain_amplitude: 0.0,
-            },
-            DriveKind::None => Plan {
-                time_every: Some(m.sample_every),
-                strain_every: 0.0,
-                last_sample: ((preset.run.time / m.sample_every).round() as u64).max(1),
-                samples_per_cycle: None,
-                rate_amplitude: 0.0,
-                strain_amplitude: 0.0,
-            },
-        }
-    }
-
-    /// Whether sample k is due: the current step is the one nearest to its schedule.
-    fn due(&self, system: &System, k: u64) -> bool {
-        let dt = system.derived().dt;
-        match self.time_every {
-            Some(every) => system.time() + 0.5 * dt >= k as f64 * every,
-            None => {
-                let half = 0.5 * dt * system.shear_rate().abs();
-                system.accumulated_strain() + half >= k as f64 * self.strain_every
-            }
+            DriveKind::Steady => ((preset.run.strain / m.sample_every).round() as u64).max(1),
+            DriveKind::None => ((preset.run.time / m.sample_every).round() as u64).max(1),
+        };
+        let strain_amplitude = match drive {
+            Drive::Oscillatory { strain_amplitude, .. } => strain_amplitude,
+            _ => 0.0,
+        };
+        Plan {
+            schedule,
+            last_sample,
+            rate_amplitude: drive.shear_rate_amplitude(),
+            strain_amplitude,
         }
     }
 
     /// Fraction of the run done, for the progress bar.
     fn fraction(&self, system: &System, next: u64) -> f64 {
-        let sched = match self.time_every {
-            Some(every) => system.time() / every,
-            None => system.accumulated_strain() / self.strain_every,
-        };
+        let sched = self.schedule.position(system);
         (sched.max(next.saturating_sub(1) as f64) / self.last_sample as f64).min(1.0)
     }
 }
@@ -258,7 +230,8 @@ struct Runner {
     timeseries: CsvTable,
     cycles: Option<CsvTable>,
     halfcycles: Option<CsvTable>,
-    cycle_buffer: Vec<CycleSample>,
+    /// The cycle in progress (oscillatory drives).
+    cycle_buffer: Option<CycleBuffer>,
     observers: Vec<Box<dyn RunObserver>>,
 }
 
@@ -293,25 +266,22 @@ impl Runner {
         for o in &mut self.observers {
             o.sample(&mut self.system, k, &s)?;
         }
-        if let Some(spc) = self.plan.samples_per_cycle {
-            self.cycle_buffer.push(CycleSample::of(&s));
-            if self.cycle_buffer.len() as u64 == spc + 1 {
-                let (index, c) = self.close_cycle(s.accumulated_strain)?;
-                for o in &mut self.observers {
-                    o.cycle(index, &s, &c)?;
-                }
+        if let Some(buffer) = &mut self.cycle_buffer
+            && buffer.push(k, CycleSample::of(&s)).is_some()
+        {
+            let (index, c) = self.close_cycle(s.accumulated_strain)?;
+            for o in &mut self.observers {
+                o.cycle(index, &s, &c)?;
             }
         }
         self.progress.next_sample += 1;
         Ok(())
     }
 
+    /// Write the averages of the cycle just completed in `cycle_buffer`.
     fn close_cycle(&mut self, accumulated_strain: f64) -> Result<(u64, CycleAverages)> {
-        let c = cycle_averages(
-            &self.cycle_buffer,
-            self.plan.rate_amplitude,
-            self.plan.strain_amplitude,
-        );
+        let samples = self.cycle_buffer.as_ref().map_or(&[][..], |b| b.samples());
+        let c = cycle_averages(samples, self.plan.rate_amplitude, self.plan.strain_amplitude);
         let index = self.progress.cycles_done;
         if let Some(t) = &mut self.cycles {
             t.write_row(&[
@@ -330,7 +300,7 @@ impl Runner {
             ])?;
         }
         if let Some(t) = &mut self.halfcycles {
-            let h = half_cycle_stress(&self.cycle_buffer[1..], self.progress.forward_sign);
+            let h = half_cycle_stress(&samples[1..], self.progress.forward_sign);
             t.write_row(&[
                 Cell::Int(index),
                 Cell::Float(accumulated_strain),
@@ -340,10 +310,6 @@ impl Runner {
             ])?;
         }
         self.progress.cycles_done += 1;
-        // The closing sample opens the next cycle.
-        let last = *self.cycle_buffer.last().expect("a full cycle");
-        self.cycle_buffer.clear();
-        self.cycle_buffer.push(last);
         Ok((index, c))
     }
 
@@ -376,7 +342,7 @@ impl Runner {
         let every = std::time::Duration::from_secs_f64(self.preset.run.checkpoint_secs);
         loop {
             while self.progress.next_sample <= self.plan.last_sample
-                && self.plan.due(&self.system, self.progress.next_sample)
+                && self.plan.schedule.due(&self.system, self.progress.next_sample)
             {
                 self.take_sample()?;
             }
@@ -570,8 +536,9 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
     system.set_drive(req.preset.drive())?;
     system.reset_clock();
     let oscillatory = req.preset.drive.kind == DriveKind::Oscillatory;
+    let plan = Plan::new(&req.preset);
     let mut runner = Runner {
-        plan: Plan::new(&req.preset),
+        plan,
         set: MeasureSet::ALL,
         timeseries: CsvTable::create(&req.out.join("timeseries.csv"), TIMESERIES_HEADER)?,
         cycles: if oscillatory {
@@ -596,7 +563,7 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
             run_steps: 0,
             initial_gap: None,
         },
-        cycle_buffer: Vec::new(),
+        cycle_buffer: plan.schedule.samples_per_cycle().map(CycleBuffer::new),
         observers,
     };
     runner.progress.initial_gap = runner.system.wall_gap();
@@ -652,8 +619,9 @@ pub fn resume(
     }
     let plan = Plan::new(&preset);
     // The cycle in progress: its samples are the last rows of timeseries.csv.
-    let mut cycle_buffer = Vec::new();
-    if let Some(spc) = plan.samples_per_cycle {
+    let mut cycle_buffer = None;
+    if let Some(spc) = plan.schedule.samples_per_cycle() {
+        let mut samples = Vec::new();
         let start = progress.cycles_done * spc;
         if progress.next_sample > start {
             let ts = summary::Table::read(&dir.join("timeseries.csv"))?;
@@ -668,7 +636,7 @@ pub fn resume(
                 col("nematic_order"),
             );
             for k in start as usize..progress.next_sample as usize {
-                cycle_buffer.push(CycleSample {
+                samples.push(CycleSample {
                     time: time[k],
                     strain: strain[k],
                     shear_rate: rate[k],
@@ -679,6 +647,7 @@ pub fn resume(
                 });
             }
         }
+        cycle_buffer = Some(CycleBuffer::resumed(spc, samples));
     }
     let mut runner = Runner {
         plan,

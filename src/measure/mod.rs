@@ -4,6 +4,8 @@
 //! - [`instant`]: φ, Z (with and without rattlers), S2, θ_{e·ŷ}, the stress tensor, over the
 //!   measurement window (particles more than `wall_exclusion` d̄ from either wall line);
 //! - [`cycle`]: per-oscillation J', μ', μ'', |μ*|, η', η'', |η*| and shear-rate-weighted φ, Z, S2;
+//! - [`schedule`]: when samples are taken (shared by `arrest run` and the viewer), and the
+//!   buffer of the cycle in progress;
 //! - [`stats`]: means with block-averaging standard errors;
 //! - [`relaxation`]: exponential relaxation fits over accumulated strain.
 
@@ -12,6 +14,7 @@ pub mod cycle;
 pub mod frame;
 pub mod instant;
 pub mod relaxation;
+pub mod schedule;
 pub mod stats;
 
 pub use instant::{MeasureSet, Sample, Stress, Window};

@@ -106,7 +106,7 @@ pub struct History {
     pub packing_fraction: Vec<f64>,
     /// Z.
     pub contact_number: Vec<f64>,
-    /// σ_xy / P.
+    /// Shear stress ratio τ/P = −σ_xy/P.
     pub stress_ratio: Vec<f64>,
     /// Per completed cycle: (γ_acc at its end, shear-rate weighted S2).
     pub cycle_nematic_order: Vec<[f64; 2]>,

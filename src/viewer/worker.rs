@@ -20,6 +20,7 @@ use crate::measure::cycle::{CycleSample, cycle_averages};
 use crate::measure::frame::{CaptureOptions, FrameSnapshot};
 use crate::measure::instant::{self, MeasureSet, Sample, Window};
 use crate::measure::relaxation::{Relaxation, fit_exponential};
+use crate::measure::schedule::{CycleBuffer, SampleSchedule};
 use crate::scene::Preset;
 use crate::scene::preset::PreparationKind;
 use anyhow::{Context, Result, anyhow};
@@ -159,47 +160,42 @@ fn lower_priority() {
     }
 }
 
-/// Sampling on the headless schedule, restarted whenever the drive changes.
-#[derive(Debug, Default)]
+/// Sampling on the headless run's schedule ([`SampleSchedule`]), with the cycle in progress.
+#[derive(Debug)]
 struct Sampler {
-    /// Time between samples.
-    every: f64,
-    /// Time of the next sample.
-    next_time: f64,
-    /// Samples per cycle (oscillatory drives).
-    per_cycle: Option<usize>,
-    /// Samples of the cycle in progress (the first one opens it).
-    cycle: Vec<CycleSample>,
-    /// θ of the cycle's samples (for the cycle mean).
-    cycle_theta: Vec<f64>,
+    schedule: SampleSchedule,
+    /// Index of the next sample on the schedule.
+    next: u64,
+    /// The cycle in progress (oscillatory drives).
+    cycle: Option<CycleBuffer>,
     /// Frames logged to the recording every 0.1 of accumulated strain.
     #[cfg_attr(not(feature = "rrd"), allow(dead_code))]
     next_rrd_frame: f64,
 }
 
 impl Sampler {
+    /// The schedule of `system`'s drive, starting at its current state.
     fn new(preset: &Preset, system: &System) -> Sampler {
-        let drive = system.drive().drive;
-        let spc = preset.measure.samples_per_cycle.max(4) as usize;
-        let (every, per_cycle) = match drive {
-            Drive::Oscillatory { .. } => (drive.period().unwrap_or(1.0) / spc as f64, Some(spc)),
-            Drive::Steady { .. } => {
-                (preset.measure.sample_every / drive.shear_rate_amplitude().max(1e-12), None)
-            }
-            Drive::None => (preset.measure.sample_every, None),
-        };
+        let m = &preset.measure;
+        let schedule =
+            SampleSchedule::new(&system.drive().drive, m.samples_per_cycle as u64, m.sample_every);
         Sampler {
-            every,
-            next_time: system.time(),
-            per_cycle,
-            cycle: Vec::new(),
-            cycle_theta: Vec::new(),
+            schedule,
+            next: schedule.first_index(system),
+            cycle: schedule.samples_per_cycle().map(CycleBuffer::new),
             next_rrd_frame: system.accumulated_strain(),
         }
     }
 
-    fn due(&self, system: &System) -> bool {
-        system.time() + 0.5 * system.derived().dt >= self.next_time
+    /// The drive changed: the same kind of schedule continues where the new drive's clock is
+    /// (phase and accumulated strain are continuous), but the cycle in progress mixes two drives
+    /// and is dropped.
+    fn drive_changed(&mut self, preset: &Preset, system: &System) {
+        let (next, next_rrd_frame) = (self.next, self.next_rrd_frame);
+        *self = Sampler::new(preset, system);
+        // The samples due at this step are taken already.
+        self.next = self.next.max(next);
+        self.next_rrd_frame = next_rrd_frame;
     }
 }
 
@@ -222,7 +218,8 @@ struct Worker {
     forces: bool,
     seq: u64,
     status: WorkerStatus,
-    sampler: Sampler,
+    /// None until a system is set up.
+    sampler: Option<Sampler>,
     last_sample: Option<Sample>,
     history: Arc<History>,
     relaxation: Option<Relaxation>,
@@ -234,6 +231,9 @@ struct Worker {
     steps_per_sec: f64,
     #[cfg(feature = "rrd")]
     rrd: Option<(crate::io::rrd::RrdRecorder, String)>,
+    /// Orientation colours of the recorded frames.
+    #[cfg(feature = "rrd")]
+    map: crate::render::colormap::OrientationMap,
 }
 
 fn live_of(preset: &Preset) -> LiveParams {
@@ -284,7 +284,7 @@ impl Worker {
             forces: false,
             seq: 0,
             status: WorkerStatus::Preparing { label: "starting".into(), fraction: 0.0 },
-            sampler: Sampler::default(),
+            sampler: None,
             last_sample: None,
             history: Arc::new(History::default()),
             relaxation: None,
@@ -295,6 +295,8 @@ impl Worker {
             steps_per_sec: 0.0,
             #[cfg(feature = "rrd")]
             rrd: None,
+            #[cfg(feature = "rrd")]
+            map: crate::render::colormap::OrientationMap::new(),
         }
     }
 
@@ -491,9 +493,8 @@ impl Worker {
             let drive_changed =
                 change.strain_amplitude.is_some() || change.viscous_number.is_some();
             system.set_live(change).context("changing a parameter")?;
-            if drive_changed {
-                // A new period: restart the sampling schedule (the partial cycle is dropped).
-                self.sampler = Sampler::new(&self.preset, system);
+            if drive_changed && let Some(sampler) = &mut self.sampler {
+                sampler.drive_changed(&self.preset, system);
             }
         }
         if let Some(g) = change.strain_amplitude {
@@ -540,10 +541,11 @@ impl Worker {
         };
         if let Some(system) = &mut self.system {
             system.set_live(change).context("applying the live parameters")?;
-            self.sampler = Sampler::new(&self.preset, system);
+            self.sampler = Some(Sampler::new(&self.preset, system));
         }
+        let per_cycle = self.sampler.as_ref().and_then(|s| s.schedule.samples_per_cycle());
         self.history = Arc::new(History {
-            samples_per_cycle: self.sampler.per_cycle.unwrap_or(0),
+            samples_per_cycle: per_cycle.unwrap_or(0) as usize,
             ..Default::default()
         });
         self.relaxation = None;
@@ -617,11 +619,14 @@ impl Worker {
     }
 
     fn take_due_samples(&mut self) -> Result<()> {
-        let Some(system) = &mut self.system else { return Ok(()) };
-        while self.sampler.due(system) {
+        let (Some(system), Some(sampler)) = (&mut self.system, &mut self.sampler) else {
+            return Ok(());
+        };
+        while sampler.schedule.due(system, sampler.next) {
+            let k = sampler.next;
+            sampler.next += 1;
             let window = Window::new(system, self.preset.measure.wall_exclusion);
             let s = instant::sample(system, &window, MeasureSet::ALL);
-            self.sampler.next_time += self.sampler.every;
             let h = Arc::make_mut(&mut self.history);
             h.accumulated_strain.push(s.accumulated_strain);
             h.strain.push(s.strain);
@@ -636,50 +641,40 @@ impl Worker {
             #[cfg(feature = "rrd")]
             if let Some((r, prefix)) = &self.rrd {
                 r.log_sample(prefix, &s)?;
-                if s.accumulated_strain + 1e-12 >= self.sampler.next_rrd_frame {
-                    self.sampler.next_rrd_frame = s.accumulated_strain + 0.1;
+                if s.accumulated_strain + 1e-12 >= sampler.next_rrd_frame {
+                    sampler.next_rrd_frame = s.accumulated_strain + 0.1;
                     let style = crate::render::SceneStyle::default();
-                    let map = crate::render::colormap::OrientationMap::new();
                     let friction = system.params().friction;
                     let info = frame_info(&self.preset, &self.label, friction, &s);
                     let f = FrameSnapshot::capture(system, CaptureOptions::default(), info);
-                    r.log_frame(prefix, &s, &f, |k| style.srgb_of(&f.particles[k], &map))?;
+                    r.log_frame(prefix, &s, &f, |k| style.srgb_of(&f.particles[k], &self.map))?;
                 }
             }
-            if let Some(spc) = self.sampler.per_cycle {
-                self.sampler.cycle.push(CycleSample::of(&s));
-                if self.sampler.cycle.len() > 1 {
-                    self.sampler.cycle_theta.push(s.mean_angle_deg);
+            if let Some(buffer) = &mut sampler.cycle
+                && let Some(samples) = buffer.push(k, CycleSample::of(&s))
+            {
+                let drive = system.drive().drive;
+                let amplitude = match drive {
+                    Drive::Oscillatory { strain_amplitude, .. } => strain_amplitude,
+                    _ => 0.0,
+                };
+                let c = cycle_averages(samples, drive.shear_rate_amplitude(), amplitude);
+                // θ over the cycle's samples after its opening one: the newest n_c of the history
+                // (thinning keeps the newest half whole).
+                let n = samples.len() - 1;
+                let recent = &h.mean_angle_deg[h.mean_angle_deg.len().saturating_sub(n)..];
+                let theta = recent.iter().sum::<f64>() / recent.len().max(1) as f64;
+                h.cycle_nematic_order.push([s.accumulated_strain, c.nematic_order]);
+                h.cycle_mean_angle.push([s.accumulated_strain, theta]);
+                #[cfg(feature = "rrd")]
+                if let Some((r, prefix)) = &self.rrd {
+                    r.log_cycle(prefix, s.step, s.time, s.accumulated_strain, &c)?;
                 }
-                if self.sampler.cycle.len() == spc + 1 {
-                    let drive = system.drive().drive;
-                    let amplitude = match drive {
-                        Drive::Oscillatory { strain_amplitude, .. } => strain_amplitude,
-                        _ => 0.0,
-                    };
-                    let c = cycle_averages(
-                        &self.sampler.cycle,
-                        drive.shear_rate_amplitude(),
-                        amplitude,
-                    );
-                    let theta = self.sampler.cycle_theta.iter().sum::<f64>()
-                        / self.sampler.cycle_theta.len().max(1) as f64;
-                    h.cycle_nematic_order.push([s.accumulated_strain, c.nematic_order]);
-                    h.cycle_mean_angle.push([s.accumulated_strain, theta]);
-                    #[cfg(feature = "rrd")]
-                    if let Some((r, prefix)) = &self.rrd {
-                        r.log_cycle(prefix, s.step, s.time, s.accumulated_strain, &c)?;
-                    }
-                    if h.cycle_nematic_order.len() >= MIN_FIT_CYCLES {
-                        let (x, y): (Vec<f64>, Vec<f64>) =
-                            h.cycle_nematic_order.iter().map(|p| (p[0], p[1])).unzip();
-                        let fit = fit_exponential(&x, &y);
-                        self.relaxation = fit.resolved.then_some(fit);
-                    }
-                    let last = self.sampler.cycle[spc];
-                    self.sampler.cycle.clear();
-                    self.sampler.cycle.push(last);
-                    self.sampler.cycle_theta.clear();
+                if h.cycle_nematic_order.len() >= MIN_FIT_CYCLES {
+                    let (x, y): (Vec<f64>, Vec<f64>) =
+                        h.cycle_nematic_order.iter().map(|p| (p[0], p[1])).unzip();
+                    let fit = fit_exponential(&x, &y);
+                    self.relaxation = fit.resolved.then_some(fit);
                 }
             }
             self.last_sample = Some(s);
