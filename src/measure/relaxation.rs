@@ -35,6 +35,28 @@ pub struct Relaxation {
     pub a_inf_stderr: f64,
     /// Number of points fitted.
     pub points: usize,
+    /// The accumulated strain of the first and last points: the fit's origin (A = A0 at the
+    /// first) and the range it covers.
+    pub strain_range: [f64; 2],
+}
+
+impl Relaxation {
+    /// The fitted curve at accumulated strain x: A∞ + (A0 − A∞) exp(−(x − x_first)/κ⁻¹).
+    pub fn value_at(&self, x: f64) -> f64 {
+        self.a_inf + (self.a0 - self.a_inf) * (-(x - self.strain_range[0]) / self.kappa_inv).exp()
+    }
+
+    /// `n` + 1 evenly spaced points (x, A(x)) of the curve over the fitted range, for plots.
+    pub fn curve(&self, n: usize) -> Vec<[f64; 2]> {
+        let [x0, x1] = self.strain_range;
+        let n = n.max(1);
+        (0..=n)
+            .map(|m| {
+                let x = x0 + (x1 - x0) * m as f64 / n as f64;
+                [x, self.value_at(x)]
+            })
+            .collect()
+    }
 }
 
 fn model(p: &Vector3<f64>, x: f64) -> f64 {
@@ -65,6 +87,10 @@ pub fn fit_exponential(x: &[f64], y: &[f64]) -> Relaxation {
         a0_stderr: f64::NAN,
         a_inf_stderr: f64::NAN,
         points: n,
+        strain_range: [
+            x.first().copied().unwrap_or(f64::NAN),
+            x.get(n.saturating_sub(1)).copied().unwrap_or(f64::NAN),
+        ],
     };
     if n < 6 || !x.iter().chain(y).all(|v| v.is_finite()) {
         return unresolved;
@@ -152,6 +178,7 @@ pub fn fit_exponential(x: &[f64], y: &[f64]) -> Relaxation {
         a0_stderr,
         a_inf_stderr,
         points: n,
+        strain_range: [x0, x[n - 1]],
     }
 }
 
@@ -186,6 +213,15 @@ mod tests {
                 && (r.a0 - 0.5).abs() < 1e-6
                 && (r.a_inf - 2.0).abs() < 1e-6
         );
+        // The curve it exposes is the data's, on the data's own strain axis (origin at 10).
+        assert_eq!(r.strain_range, [10.0, 59.5]);
+        for (&g, &a) in x.iter().zip(&y) {
+            assert!((r.value_at(g) - a).abs() < 1e-6, "A({g}) = {} vs {a}", r.value_at(g));
+        }
+        let c = r.curve(10);
+        assert_eq!(c.len(), 11);
+        assert_eq!(c[0][0], 10.0);
+        assert!((c[10][0] - 59.5).abs() < 1e-12 && (c[10][1] - y[99]).abs() < 1e-6);
     }
 
     #[test]

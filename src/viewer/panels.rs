@@ -300,21 +300,8 @@ fn series_plot(
                             .radius(2.5),
                     );
                 }
-                if fit
-                    && let (Some(r), Some(first), Some(last)) = (
-                        &s.relaxation,
-                        s.history.cycle_nematic_order.first(),
-                        s.history.cycle_nematic_order.last(),
-                    )
-                {
-                    let (x0, x1) = (first[0], last[0]);
-                    let curve: Vec<[f64; 2]> = (0..=100)
-                        .map(|m| {
-                            let x = x0 + (x1 - x0) * m as f64 / 100.0;
-                            let y = r.a_inf + (r.a0 - r.a_inf) * (-(x - x0) / r.kappa_inv).exp();
-                            [x, y]
-                        })
-                        .collect();
+                if fit && let Some(r) = &s.relaxation {
+                    let curve = r.curve(100);
                     p.line(
                         Line::new(
                             format!("{label}: fit κ⁻¹ = {:.1}", r.kappa_inv),
@@ -376,7 +363,11 @@ pub fn plots_ui(ui: &mut egui::Ui, state: &ViewerState) {
         );
         series_plot(
             ui,
-            PlotSpec { id: "plot-lissajous", title: "σxy/P vs γ (last 3 cycles)", fit: false },
+            PlotSpec {
+                id: "plot-lissajous",
+                title: "τ/P = −σxy/P vs γ (last 3 cycles)",
+                fit: false,
+            },
             width,
             &sims,
             |h| {
