@@ -55,31 +55,6 @@ impl From<ColourArg> for ColourMode {
     }
 }
 
-/// The overlay numbers of a system now.
-pub fn frame_info(system: &mut System, label: String, wall_exclusion: f64) -> FrameInfo {
-    let w = Window::new(system, wall_exclusion);
-    let s = sample(system, &w, MeasureSet { stress: false, ..MeasureSet::ALL });
-    let (gamma0, j) = match system.drive().drive {
-        crate::core::Drive::Oscillatory { strain_amplitude, viscous_number } => {
-            (Some(strain_amplitude), Some(viscous_number))
-        }
-        crate::core::Drive::Steady { viscous_number } => (None, Some(viscous_number)),
-        crate::core::Drive::None => (None, None),
-    };
-    FrameInfo {
-        label,
-        strain_amplitude: gamma0,
-        friction: system.params().friction,
-        viscous_number: j,
-        accumulated_strain: system.accumulated_strain(),
-        nematic_order: s.nematic_order,
-        packing_fraction: s.packing_fraction,
-        contact_number: s.contact_number,
-        mean_angle_deg: s.mean_angle_deg,
-        note: None,
-    }
-}
-
 /// Run `arrest snapshot`.
 pub fn run(args: SnapshotArgs) -> Result<()> {
     let size = parse_size(&args.size)
@@ -87,7 +62,11 @@ pub fn run(args: SnapshotArgs) -> Result<()> {
     let file = state_file::load(&args.state).map_err(|e| UsageError(format!("{e:#}")))?;
     let mut system = System::from_state(file.state).context("restoring the state")?;
     let label = args.label.clone().unwrap_or_else(|| args.state.display().to_string());
-    let info = frame_info(&mut system, label, 5.0);
+    // MODEL.md's measurement window, the presets' default (a state file does not carry one).
+    let wall_exclusion = crate::scene::preset::MeasureSection::default().wall_exclusion;
+    let window = Window::new(&system, wall_exclusion);
+    let s = sample(&mut system, &window, MeasureSet { stress: false, ..MeasureSet::ALL });
+    let info = FrameInfo::of(&system, label, &s);
     let style = SceneStyle { colour: args.colour.into(), forces: args.forces };
     let options =
         CaptureOptions { contacts: style.colour == ColourMode::Contacts, forces: args.forces };

@@ -166,21 +166,10 @@ impl FrameCadence {
     }
 }
 
-/// The numbers of a frame's overlay from a preset and a sample.
-pub fn frame_info(preset: &Preset, label: &str, friction: f64, s: &Sample) -> FrameInfo {
-    let d = &preset.drive;
-    FrameInfo {
-        label: label.to_string(),
-        strain_amplitude: (d.kind == DriveKind::Oscillatory).then_some(d.strain_amplitude),
-        friction,
-        viscous_number: (d.kind != DriveKind::None).then_some(d.viscous_number),
-        accumulated_strain: s.accumulated_strain,
-        nematic_order: s.nematic_order,
-        packing_fraction: s.packing_fraction,
-        contact_number: s.contact_number,
-        mean_angle_deg: s.mean_angle_deg,
-        note: fidelity_note(preset),
-    }
+/// The overlay numbers of a scene's frame: [`FrameInfo::of`] the system, with the preset's
+/// fidelity note.
+pub fn frame_info(preset: &Preset, label: &str, system: &System, s: &Sample) -> FrameInfo {
+    FrameInfo { note: fidelity_note(preset), ..FrameInfo::of(system, label, s) }
 }
 
 /// A short warning when a scene is not at the paper's settings (k_n/P = 3×10⁴, δt = 0.1 t0, N ≈ 1000).
@@ -352,7 +341,7 @@ impl RunObserver for RunOutputs {
     fn sample(&mut self, system: &mut System, index: u64, s: &Sample) -> Result<()> {
         self.sink.log_sample("", s)?;
         if self.cadence.take(index, s.accumulated_strain) {
-            let info = frame_info(&self.preset, &self.label, system.params().friction, s);
+            let info = frame_info(&self.preset, &self.label, system, s);
             let frame = FrameSnapshot::capture(system, self.capture, info);
             self.sink.frame(&[("", s, &frame)])?;
         }

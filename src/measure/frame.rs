@@ -60,6 +60,33 @@ pub struct FrameInfo {
     pub note: Option<String>,
 }
 
+impl FrameInfo {
+    /// The numbers of `system` now: its drive (γ0, J) and μp as the system has them (live
+    /// changes included), its γ_acc, and φ, Z, S2, θ from its latest sample `s`. No note.
+    pub fn of(system: &System, label: impl Into<String>, s: &crate::measure::Sample) -> FrameInfo {
+        use crate::core::Drive;
+        let (strain_amplitude, viscous_number) = match system.drive().drive {
+            Drive::Oscillatory { strain_amplitude, viscous_number } => {
+                (Some(strain_amplitude), Some(viscous_number))
+            }
+            Drive::Steady { viscous_number } => (None, Some(viscous_number)),
+            Drive::None => (None, None),
+        };
+        FrameInfo {
+            label: label.into(),
+            strain_amplitude,
+            friction: system.params().friction,
+            viscous_number,
+            accumulated_strain: system.accumulated_strain(),
+            nematic_order: s.nematic_order,
+            packing_fraction: s.packing_fraction,
+            contact_number: s.contact_number,
+            mean_angle_deg: s.mean_angle_deg,
+            note: None,
+        }
+    }
+}
+
 /// A picture of the system at one instant.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrameSnapshot {
