@@ -37,14 +37,14 @@ pub fn run(args: DemoArgs) -> Result<()> {
     if !(1..=240).contains(&args.fps) {
         return Err(UsageError(format!("--fps {} is outside 1–240", args.fps)).into());
     }
-    crate::headless::demo::demo_presets(&args.set).map_err(|e| UsageError(format!("{e:#}")))?;
+    let presets =
+        crate::headless::demo::demo_presets(&args.set).map_err(|e| UsageError(format!("{e:#}")))?;
     let opts = DemoOptions {
         out: args.out,
         quiet: args.quiet,
         size,
         fps: args.fps,
         cache: args.cache.dir(),
-        sets: args.set,
     };
-    run_demo(&opts)
+    run_demo(&opts, presets)
 }

@@ -11,7 +11,7 @@
 
 use super::outputs::{FrameCadence, FrameSink, OutputOptions, frame_info};
 use super::run::{self, RunObserver, RunRequest, RunStats};
-use super::summary::Table;
+use super::summary::{Table, per_cycle_means};
 use crate::core::System;
 use crate::io::plot::{PALETTE, Panel, Series, plot_png};
 use crate::measure::cycle::CycleAverages;
@@ -22,9 +22,7 @@ use crate::render::{ColourMode, SceneStyle};
 use crate::scene::Preset;
 use crate::scene::builtin::builtin;
 use anyhow::{Context, Result, anyhow};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::VecDeque;
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::mpsc;
 
@@ -41,8 +39,6 @@ pub struct DemoOptions {
     pub fps: u32,
     /// Preparation cache.
     pub cache: Option<PathBuf>,
-    /// Extra `--set` overrides applied to both runs.
-    pub sets: Vec<String>,
 }
 
 /// The two scenes: (directory name, label, friction).
@@ -73,7 +69,7 @@ impl RunObserver for Forward {
         let send = |m| self.tx.send(m).map_err(|_| anyhow!("the demo's compositor stopped"));
         send(Msg::Sample(self.scene, *s))?;
         if self.cadence.take(index, s.accumulated_strain) {
-            let info = frame_info(&self.preset, &self.label, system.params().friction, s);
+            let info = frame_info(&self.preset, &self.label, system, s);
             send(Msg::Frame(self.scene, *s, FrameSnapshot::capture(system, self.capture, info)))?;
         }
         Ok(())
@@ -101,9 +97,8 @@ pub fn demo_presets(sets: &[String]) -> Result<[Preset; 2]> {
     Ok([make(SCENES[0].2)?, make(SCENES[1].2)?])
 }
 
-/// Run the demo.
-pub fn run_demo(opts: &DemoOptions) -> Result<()> {
-    let presets = demo_presets(&opts.sets)?;
+/// Run the demo on its two scenes ([`demo_presets`]).
+pub fn run_demo(opts: &DemoOptions, presets: [Preset; 2]) -> Result<()> {
     for (name, _, _) in SCENES {
         run::check_fresh(&opts.out.join(name))?;
     }
@@ -128,21 +123,13 @@ pub fn run_demo(opts: &DemoOptions) -> Result<()> {
                 + 1
         }
     };
-    let bar = if opts.quiet || !std::io::stderr().is_terminal() {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::new(expected_frames);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{prefix:>8} [{bar:30}] {pos}/{len} frames {msg} ETA {eta}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
-        b.set_prefix("demo");
-        b.set_message("preparing both packings…");
-        b
-    };
+    let bar = run::styled_progress_bar(
+        opts.quiet,
+        expected_frames,
+        "demo",
+        "{prefix:>8} [{bar:30}] {pos}/{len} frames {msg} ETA {eta}",
+    );
+    bar.set_message("preparing both packings…");
     let (tx, rx) = mpsc::channel();
     let results = std::thread::scope(|scope| -> Result<Vec<RunStats>> {
         for (k, preset) in presets.iter().enumerate() {
@@ -207,15 +194,22 @@ pub fn run_demo(opts: &DemoOptions) -> Result<()> {
     })?;
     bar.finish_and_clear();
     sink.finish()?;
-    plot_demo(opts)?;
-    report(opts, &results)?;
+    let tables = SCENES
+        .iter()
+        .map(|(name, _, _)| {
+            let dir = opts.out.join(name);
+            Ok((Table::read(&dir.join("timeseries.csv"))?, Table::read(&dir.join("cycles.csv"))?))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    plot_demo(opts, &presets, &tables)?;
+    report(opts, &results, &tables);
     Ok(())
 }
 
 /// `demo.png`: S2 and θ_{e·ŷ} against accumulated strain for both scenes: every sample as a
 /// thin pale line, the per-cycle values (S2 shear-rate weighted, θ the cycle mean) on top, and
 /// the fitted relaxation where it resolves.
-fn plot_demo(opts: &DemoOptions) -> Result<()> {
+fn plot_demo(opts: &DemoOptions, presets: &[Preset], tables: &[(Table, Table)]) -> Result<()> {
     let panel = |title: &str, y: &str| Panel {
         title: title.into(),
         x_label: "accumulated strain γ_acc".into(),
@@ -231,19 +225,14 @@ fn plot_demo(opts: &DemoOptions) -> Result<()> {
             ((c.2 as u16 + 2 * 255) / 3) as u8,
         )
     };
-    for (k, (name, label, _)) in SCENES.iter().enumerate() {
-        let dir = opts.out.join(name);
-        let cycles = Table::read(&dir.join("cycles.csv"))?;
-        let ts = Table::read(&dir.join("timeseries.csv"))?;
+    for (k, ((name, label, _), (ts, cycles))) in SCENES.iter().zip(tables).enumerate() {
         let colour = PALETTE[k];
         let acc = ts.column("accumulated_strain");
         let cycle_acc = cycles.column("accumulated_strain");
         // θ per cycle: the mean of the cycle's samples.
-        let spc = (ts.len().saturating_sub(1)) / cycles.len().max(1);
         let th = ts.column("mean_angle_deg");
-        let cycle_theta: Vec<f64> = (0..cycles.len())
-            .map(|c| th[c * spc + 1..=(c + 1) * spc].iter().sum::<f64>() / spc as f64)
-            .collect();
+        let spc = presets[k].measure.samples_per_cycle as usize;
+        let cycle_theta = per_cycle_means(&th, spc);
         for (panel, raw, per_cycle) in [
             (&mut s2, ts.column("nematic_order"), cycles.column("nematic_order")),
             (&mut theta, th.clone(), cycle_theta),
@@ -264,13 +253,7 @@ fn plot_demo(opts: &DemoOptions) -> Result<()> {
             });
             let fit = fit_exponential(&cycle_acc, &per_cycle);
             if fit.resolved {
-                let x0 = cycle_acc[0];
-                let x1 = cycle_acc[cycle_acc.len() - 1];
-                let xs: Vec<f64> = (0..=100).map(|m| x0 + (x1 - x0) * m as f64 / 100.0).collect();
-                let ys = xs
-                    .iter()
-                    .map(|&x| fit.a_inf + (fit.a0 - fit.a_inf) * (-(x - x0) / fit.kappa_inv).exp())
-                    .collect();
+                let (xs, ys) = fit.curve(100).into_iter().map(|[x, y]| (x, y)).unzip();
                 panel.series.push(Series {
                     label: format!(
                         "fit ({name}): κ⁻¹ = {:.1} ± {:.1}",
@@ -287,12 +270,11 @@ fn plot_demo(opts: &DemoOptions) -> Result<()> {
     plot_png(&opts.out.join("demo.png"), (1400, 560), &[s2, theta], (1, 2))
 }
 
-fn report(opts: &DemoOptions, stats: &[RunStats]) -> Result<()> {
+fn report(opts: &DemoOptions, stats: &[RunStats], tables: &[(Table, Table)]) {
     if opts.quiet {
-        return Ok(());
+        return;
     }
-    for (name, label, _) in SCENES {
-        let ts = Table::read(&opts.out.join(name).join("timeseries.csv"))?;
+    for ((_, label, _), (ts, _)) in SCENES.iter().zip(tables) {
         let s2 = ts.column("nematic_order");
         let th = ts.column("mean_angle_deg");
         if let (Some(a), Some(b), Some(c), Some(d)) = (s2.first(), s2.last(), th.first(), th.last())
@@ -302,5 +284,4 @@ fn report(opts: &DemoOptions, stats: &[RunStats]) -> Result<()> {
     }
     let steps: u64 = stats.iter().map(|s| s.steps).sum();
     eprintln!("wrote {}/demo.mp4, demo.rrd, demo.png ({steps} steps in all)", opts.out.display());
-    Ok(())
 }

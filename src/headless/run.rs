@@ -204,15 +204,28 @@ fn cache_key(preset: &Preset) -> u64 {
     h
 }
 
+/// The template of the runs' progress bars.
+const PROGRESS_TEMPLATE: &str = "{prefix:>12} [{bar:30}] {percent:>3}% {msg} ETA {eta}";
+
 fn progress_bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
+    styled_progress_bar(quiet, len, label, PROGRESS_TEMPLATE)
+}
+
+/// A progress bar on stderr with an indicatif `template`, hidden when `quiet` or when stderr is
+/// not a terminal.
+pub(crate) fn styled_progress_bar(
+    quiet: bool,
+    len: u64,
+    label: &str,
+    template: &str,
+) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len);
-    let style =
-        ProgressStyle::with_template("{prefix:>12} [{bar:30}] {percent:>3}% {msg} ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> ");
+    let style = ProgressStyle::with_template(template)
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ");
     bar.set_style(style);
     bar.set_prefix(label.to_string());
     bar

@@ -159,7 +159,10 @@ pub fn analyse(dir: &Path, preset: &Preset) -> Result<(Value, Value)> {
                 );
             }
             // θ: per-cycle means of the samples, so that cycles are the averaging unit.
-            let per_cycle = per_cycle_means(&ts, &ts.column("mean_angle_deg"), preset);
+            let per_cycle = per_cycle_means(
+                &ts.column("mean_angle_deg"),
+                preset.measure.samples_per_cycle as usize,
+            );
             let first_kept = keep.iter().position(|&k| k).unwrap_or(keep.len());
             let angles: Vec<f64> =
                 per_cycle.iter().skip(first_kept).cloned().filter(|v| v.is_finite()).collect();
@@ -223,11 +226,11 @@ pub fn analyse(dir: &Path, preset: &Preset) -> Result<(Value, Value)> {
     Ok((Value::Object(steady), Value::Object(relax)))
 }
 
-/// Mean of a per-sample column over each cycle's samples (the shared boundary sample counts in
-/// the cycle it closes).
-fn per_cycle_means(ts: &Table, values: &[f64], preset: &Preset) -> Vec<f64> {
-    let spc = preset.measure.samples_per_cycle as usize;
-    let n = ts.len();
+/// Mean of a per-sample column over each complete cycle of `samples_per_cycle` samples (the
+/// shared boundary sample counts in the cycle it closes).
+pub(crate) fn per_cycle_means(values: &[f64], samples_per_cycle: usize) -> Vec<f64> {
+    let spc = samples_per_cycle.max(1);
+    let n = values.len();
     let mut out = Vec::new();
     let mut start = 0;
     while start + spc < n {

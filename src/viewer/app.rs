@@ -87,9 +87,10 @@ fn load_builtin(name: &str, sets: &[String]) -> Result<Preset> {
 }
 
 impl ViewerState {
-    /// Start the simulations of `scene`.
+    /// Start the simulations of `scene`, whose presets ([`ViewerState::presets_of`]) are given.
     pub fn new(
         scene: Scene,
+        presets: Vec<(String, Preset)>,
         cache: Option<PathBuf>,
         sets: Vec<String>,
         repaint: egui::Context,
@@ -112,7 +113,7 @@ impl ViewerState {
             messages: Vec::new(),
             repaint,
         };
-        state.load(scene)?;
+        state.load_presets(scene, presets)?;
         Ok(state)
     }
 
@@ -137,7 +138,12 @@ impl ViewerState {
     /// Replace the simulations by those of `scene`.
     pub fn load(&mut self, scene: Scene) -> Result<()> {
         let presets = Self::presets_of(&scene, &self.sets)?;
-        let first = &presets[0].1;
+        self.load_presets(scene, presets)
+    }
+
+    /// Replace the simulations by those of `scene`, from its resolved presets (at least one).
+    fn load_presets(&mut self, scene: Scene, presets: Vec<(String, Preset)>) -> Result<()> {
+        let (_, first) = presets.first().context("a scene without presets")?;
         self.controls.strain_amplitude = first.drive.strain_amplitude;
         self.controls.viscous_number = first.drive.viscous_number;
         self.controls.preparation = match first.preparation.kind {
@@ -289,6 +295,7 @@ impl ViewerApp {
     pub fn new(
         cc: &eframe::CreationContext<'_>,
         scene: Scene,
+        presets: Vec<(String, Preset)>,
         cache: Option<PathBuf>,
         sets: Vec<String>,
         test: Option<TestHook>,
@@ -300,7 +307,7 @@ impl ViewerApp {
         canvas::install_renderer(render_state);
         // Light, like the frames and the legend (and projectors).
         cc.egui_ctx.set_visuals(egui::Visuals::light());
-        let state = ViewerState::new(scene, cache, sets, cc.egui_ctx.clone())?;
+        let state = ViewerState::new(scene, presets, cache, sets, cc.egui_ctx.clone())?;
         let ctx = cc.egui_ctx.clone();
         let recorder = match Recorder::spawn(move || ctx.request_repaint()) {
             Ok(r) => Some(r),

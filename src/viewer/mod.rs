@@ -59,7 +59,8 @@ pub fn run(options: ViewOptions) -> Result<()> {
         Some(name) => Scene::Single(name.to_string()),
     };
     // Bad presets and overrides are usage errors, reported before any window opens.
-    ViewerState::presets_of(&scene, &options.sets).map_err(|e| UsageError(format!("{e:#}")))?;
+    let presets =
+        ViewerState::presets_of(&scene, &options.sets).map_err(|e| UsageError(format!("{e:#}")))?;
     if !has_display() {
         return Err(no_window("no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"));
     }
@@ -86,7 +87,7 @@ pub fn run(options: ViewOptions) -> Result<()> {
         "arrest view",
         native,
         Box::new(move |cc| {
-            let app = app::ViewerApp::new(cc, scene, cache, sets, test).map_err(
+            let app = app::ViewerApp::new(cc, scene, presets, cache, sets, test).map_err(
                 |e| -> Box<dyn std::error::Error + Send + Sync> { format!("{e:#}").into() },
             )?;
             Ok(Box::new(app))
