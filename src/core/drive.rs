@@ -78,6 +78,24 @@ impl Drive {
             _ => None,
         }
     }
+
+    /// Time from phase 0 until the accumulated strain γ_acc = ∫|γ̇| dt reaches `strain` (None
+    /// without a drive). Oscillatory: each quarter period accumulates γ0, as γ0 sin ωτ in the
+    /// quarters where |γ| grows and γ0 (1 − cos ωτ) where it shrinks (ω = γ̇0/γ0).
+    pub fn time_to_accumulate(&self, strain: f64) -> Option<f64> {
+        let rate = self.shear_rate_amplitude();
+        match *self {
+            Drive::None => None,
+            Drive::Steady { .. } => Some(strain / rate),
+            Drive::Oscillatory { strain_amplitude: g0, .. } => {
+                let omega = rate / g0;
+                let quarters = (strain / g0).floor();
+                let rest = ((strain - quarters * g0) / g0).clamp(0.0, 1.0);
+                let tau = if quarters % 2.0 == 0.0 { rest.asin() } else { (1.0 - rest).acos() };
+                Some((quarters * 0.5 * PI + tau) / omega)
+            }
+        }
+    }
 }
 
 /// The drive with its phase bookkeeping.
@@ -159,6 +177,25 @@ mod tests {
         let h = period / 4.0 / n as f64;
         let integral: f64 = (0..n).map(|k| s.shear_rate((k as f64 + 0.5) * h) * h).sum();
         assert!((integral - 0.1).abs() < 1e-9);
+    }
+
+    #[test]
+    fn time_to_accumulate_inverts_the_accumulated_strain() {
+        let d = Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 };
+        let s = DriveState::new(d, 0.0);
+        // γ_acc(t) by the midpoint rule, at the time the inversion gives.
+        let accumulated = |t: f64| {
+            let n = 200_000;
+            let h = t / n as f64;
+            (0..n).map(|k| s.shear_rate((k as f64 + 0.5) * h).abs() * h).sum::<f64>()
+        };
+        for strain in [0.01, 0.1, 0.15, 0.2, 0.25, 0.4, 0.73] {
+            let t = d.time_to_accumulate(strain).unwrap();
+            assert!((accumulated(t) - strain).abs() < 1e-8, "γ_acc = {strain}");
+        }
+        let steady = Drive::Steady { viscous_number: 0.1 };
+        assert_eq!(steady.time_to_accumulate(0.5), Some(5.0));
+        assert_eq!(Drive::None.time_to_accumulate(0.5), None);
     }
 
     #[test]

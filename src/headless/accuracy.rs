@@ -2,7 +2,7 @@
 //!
 //! For every (method, δt, k_n/P) of a grid it measures two errors and what they cost:
 //! 1. the *trajectory error*: from the same settled start, drive the scene for a short fixed
-//!    time T (a fixed accumulated strain at the drive's rate amplitude) and compare the final
+//!    time T (until a fixed accumulated strain, from phase 0) and compare the final
 //!    positions and angles with a Heun reference at δt/16 of the grid's smallest step,
 //!    e = √(⟨|Δr|² + (a_i Δθ)²⟩)/d̄ (Δθ folded into (−π/2, π/2], a_i turning angle into tip
 //!    displacement). Its slope against δt is the method's order.
@@ -300,12 +300,13 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
         )?;
         starts.push((k, start, path));
     }
+    // In units of the contact time t0 = ζ/k_n the stability limit does not depend on k_n.
+    let limit = stability(&preset.model_params()).max_dt_over_t0;
+    // The time in which the drive accumulates the trajectory's strain.
+    let horizon = drive.time_to_accumulate(opts.trajectory_strain).unwrap_or(f64::NAN);
     for (k, start, _) in &starts {
         let k = *k;
-        let params = ModelParams { stiffness: k, ..preset.model_params() };
-        let limit = stability(&params).max_dt_over_t0;
         let t0 = start.derived().contact_time;
-        let horizon = opts.trajectory_strain / rate;
         // δt values: fractions of the limit, and the preset's; each adjusted so that a whole
         // number of steps lands exactly on the horizon.
         let mut grid: Vec<(Integrator, u64)> = Vec::new();
@@ -523,9 +524,9 @@ fn summary_json(
         let mut per_k = serde_json::Map::new();
         let mut ks: Vec<f64> = rows.iter().map(|r| r.stiffness).collect();
         ks.dedup();
+        // In units of t0 the stability limit does not depend on k_n.
+        let limit = stability(&preset.model_params()).max_dt_over_t0;
         for k in ks {
-            let limit =
-                stability(&ModelParams { stiffness: k, ..preset.model_params() }).max_dt_over_t0;
             let pts: Vec<(f64, f64)> = rows
                 .iter()
                 .filter(|r| r.method == *m && r.stiffness == k && r.dt <= 0.5 * limit)
