@@ -162,7 +162,14 @@ pub struct LiveChange {
     pub viscous_number: Option<f64>,
 }
 
-/// Wall-clock time spent in each part of the step, for profiles.
+/// 1/(4π η_f a b c_Mr) of every particle (semi-axes `a`, `b`).
+fn rotational_mobilities(derived: &Derived, a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mobility = Mobility::new(derived);
+    a.iter().zip(b).map(|(&a, &b)| mobility.rotational(a, b)).collect()
+}
+
+/// Wall-clock time spent in each part of the step, for profiles. They count the work done,
+/// including that of a step a guard undid.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepCounters {
     /// Steps taken.
@@ -380,8 +387,7 @@ impl System {
         }
         let nw = wall_base_x.len();
         let derived = Derived::new(&params);
-        let mobility = Mobility::new(&derived);
-        let rotational_mobility = (0..total).map(|k| mobility.rotational(a[k], b[k])).collect();
+        let rotational_mobility = rotational_mobilities(&derived, &a, &b);
         let mut system = System {
             params,
             derived,
@@ -1189,9 +1195,7 @@ impl System {
         build_incidence(total, &mut pairs);
         let bodies = (0..total).map(|p| body_of(&state.pose[p], state.a[p], state.b[p])).collect();
         let derived = Derived::new(&state.params);
-        let mobility = Mobility::new(&derived);
-        let rotational_mobility =
-            (0..total).map(|k| mobility.rotational(state.a[k], state.b[k])).collect();
+        let rotational_mobility = rotational_mobilities(&derived, &state.a, &state.b);
         // The displacement since the last rebuild decides the next rebuild.
         let mut d2 = 0.0_f64;
         for (p, r) in state.pose.iter().zip(state.ref_pos.iter()) {
