@@ -91,9 +91,6 @@ fn run_case(label: &str, case: Case, steps: u64) -> f64 {
             }
         }
     }
-    assert!(
-        s.positions().iter().all(|q| q.x.is_finite() && q.y.is_finite() && q.theta.is_finite())
-    );
     eprintln!(
         "{label}: stable over {steps} steps, max δn/d = {worst:.2e}, accumulated strain {:.3e} ({:.1} s)",
         s.accumulated_strain(),
@@ -248,11 +245,14 @@ fn nested_near_overlaps_are_refused_by_the_guard() {
         let after = s.to_state();
         assert_eq!(before.pose, after.pose, "{label}: a refused step must be undone");
         assert_eq!(s.steps(), 0);
-        // Without the guard the solver still gives finite forces that push them apart.
+        // Without the guard the solver still gives finite forces (the non-finite check is
+        // always on) that push them apart.
         s.set_guards(Guards::default()).unwrap();
+        s.step().unwrap_or_else(|e| panic!("{label}, unguarded: {e}"));
+        let first = s.max_overlap_ratio();
         s.run(200).unwrap_or_else(|e| panic!("{label}, unguarded: {e}"));
-        let q = s.positions();
-        assert!(q.iter().all(|q| q.x.is_finite() && q.y.is_finite() && q.theta.is_finite()));
+        let last = s.max_overlap_ratio();
+        assert!(last < 0.5 * first, "{label}: overlap {first:.3e} → {last:.3e}, not pushed apart");
     }
 }
 

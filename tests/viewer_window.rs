@@ -1,7 +1,8 @@
 //! The real viewer window under Xvfb (software Vulkan, lavapipe): `arrest view` with the
 //! scripted test hook (`ARREST_VIEW_TEST`) renders ellipses, its step count advances between
-//! two frames, and a γ0 change shows up in the next snapshot. Skipped, with a message, where
-//! `xvfb-run` is not installed (`./setup.sh` installs it). Prints the measured frame rate.
+//! two frames, and a γ0 change shows up in the next snapshot. Fails where `xvfb-run` is not
+//! installed (`./setup.sh` installs it), unless `ARREST_SKIP_WINDOW_TEST=1` says to skip it.
+//! Prints the measured frame rate.
 #![cfg(feature = "gui")]
 
 use std::path::PathBuf;
@@ -23,10 +24,14 @@ fn have(program: &str) -> bool {
 
 /// Run `arrest view ARGS` under Xvfb with the test hook; the report and the screenshot.
 fn scripted_view(name: &str, args: &[&str]) -> Option<(serde_json::Value, Vec<u8>, [u32; 2])> {
-    if !have("xvfb-run") {
-        eprintln!("skipping the window test: xvfb-run is not installed (./setup.sh installs it)");
+    if std::env::var_os("ARREST_SKIP_WINDOW_TEST").is_some_and(|v| v == "1") {
+        eprintln!("skipping the window test (ARREST_SKIP_WINDOW_TEST=1)");
         return None;
     }
+    assert!(
+        have("xvfb-run"),
+        "xvfb-run is not installed: run ./setup.sh, or set ARREST_SKIP_WINDOW_TEST=1 to skip"
+    );
     let dir = scratch(name);
     let report = dir.join("report.json");
     let out = Command::new("xvfb-run")
