@@ -141,22 +141,40 @@ impl Drop for WorkerHandle {
     }
 }
 
-/// Give the simulation threads (this one and the pool it starts, which inherit it) a lower
-/// scheduling priority than the UI, so that a busy simulation does not slow the display
-/// (software renderers such as lavapipe draw on the same cores).
+/// Give the simulation threads (this one and the pool it starts, which inherit it) the lowest
+/// scheduling class, so that a busy simulation never delays the display: software renderers
+/// such as lavapipe draw on the same cores, and an idle-class thread is preempted at once when
+/// a UI or rasterizer thread wakes (a positive nice value only lowers its share, and a waking
+/// thread may still wait out the worker's time slice). Falls back to nice 10.
 fn lower_priority() {
     #[cfg(target_os = "linux")]
     {
+        #[repr(C)]
+        struct SchedParam {
+            sched_priority: std::ffi::c_int,
+        }
         unsafe extern "C" {
+            fn sched_setscheduler(
+                pid: std::ffi::c_int,
+                policy: std::ffi::c_int,
+                param: *const SchedParam,
+            ) -> std::ffi::c_int;
             fn setpriority(
                 which: std::ffi::c_int,
                 who: std::ffi::c_uint,
                 prio: std::ffi::c_int,
             ) -> std::ffi::c_int;
         }
-        // SAFETY: PRIO_PROCESS (0) with who = 0 sets the nice value of the calling thread (on
-        // Linux, priorities are per thread); it touches no memory.
-        let _ = unsafe { setpriority(0, 0, 10) };
+        const SCHED_IDLE: std::ffi::c_int = 5;
+        let param = SchedParam { sched_priority: 0 };
+        // SAFETY: pid 0 is the calling thread (scheduling policies are per thread on Linux);
+        // `param` outlives the call, which only reads it.
+        let idle = unsafe { sched_setscheduler(0, SCHED_IDLE, &param) } == 0;
+        if !idle {
+            // SAFETY: PRIO_PROCESS (0) with who = 0 sets the nice value of the calling thread;
+            // it touches no memory.
+            let _ = unsafe { setpriority(0, 0, 10) };
+        }
     }
 }
 
@@ -644,8 +662,7 @@ impl Worker {
                 if s.accumulated_strain + 1e-12 >= sampler.next_rrd_frame {
                     sampler.next_rrd_frame = s.accumulated_strain + 0.1;
                     let style = crate::render::SceneStyle::default();
-                    let friction = system.params().friction;
-                    let info = frame_info(&self.preset, &self.label, friction, &s);
+                    let info = frame_info(&self.preset, &self.label, system, &s);
                     let f = FrameSnapshot::capture(system, CaptureOptions::default(), info);
                     r.log_frame(prefix, &s, &f, |k| style.srgb_of(&f.particles[k], &self.map))?;
                 }
@@ -727,11 +744,8 @@ impl Worker {
                 let w = Window::new(system, self.preset.measure.wall_exclusion);
                 instant::sample(system, &w, MeasureSet::ALL)
             });
-            let live = live_in(system);
-            let mut info = frame_info(&self.preset, &self.label, live.friction, &sample);
-            info.strain_amplitude = live.strain_amplitude;
-            info.viscous_number = live.viscous_number;
-            info.accumulated_strain = system.accumulated_strain();
+            // The parameters as the system has them: a change shows once it has reached it.
+            let info = frame_info(&self.preset, &self.label, system, &sample);
             let options = CaptureOptions { contacts: true, forces: self.forces };
             let frame = FrameSnapshot::capture(system, options, info);
             let b = system.minor_semi_axes().to_vec();
