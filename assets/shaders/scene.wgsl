@@ -46,7 +46,8 @@ fn corner(vi: u32) -> vec2<f32> {
 @vertex
 fn vs_ellipse(@builtin(vertex_index) vi: u32, e: EllipseIn) -> EllipseOut {
     var out: EllipseOut;
-    let pad = 1.5 * g.pixel;
+    // Coverage ends half a pixel outside the edge; one pixel of margin holds it.
+    let pad = 1.0 * g.pixel;
     let local = corner(vi) * (e.axes + vec2<f32>(pad, pad));
     let world = e.center + vec2<f32>(local.x * e.dir.x - local.y * e.dir.y, local.x * e.dir.y + local.y * e.dir.x);
     out.pos = vec4<f32>(world * g.scale + g.offset, 0.0, 1.0);

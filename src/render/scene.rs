@@ -121,6 +121,15 @@ struct SceneGpu {
     line_capacity: usize,
     line_count: u32,
     viewport: PixelRect,
+    /// The instances last uploaded (kept to skip the upload of an unchanged picture, and to
+    /// reuse their allocation).
+    ellipse_data: Vec<EllipseInstance>,
+    line_data: Vec<LineInstance>,
+    /// Where the next picture's instances are built, before they are compared with the last.
+    ellipse_scratch: Vec<EllipseInstance>,
+    line_scratch: Vec<LineInstance>,
+    /// Whether the buffers hold `ellipse_data` and `line_data`.
+    uploaded: bool,
 }
 
 /// GPU resources for drawing scenes.
@@ -278,11 +287,15 @@ impl SceneRenderer {
                 line_capacity: 0,
                 line_count: 0,
                 viewport: PixelRect::default(),
+                ellipse_data: Vec::new(),
+                line_data: Vec::new(),
+                ellipse_scratch: Vec::new(),
+                line_scratch: Vec::new(),
+                uploaded: false,
             });
         }
         self.scenes.truncate(scenes.len());
         for (k, (frame, rect, style)) in scenes.iter().enumerate() {
-            let (ellipses, lines) = self.instances(frame, style);
             let view = clamp_rect(*rect, target);
             let world_w = frame.lx;
             let world_h = frame.y_range[1] - frame.y_range[0];
@@ -311,6 +324,14 @@ impl SceneRenderer {
             };
             let gpu = &mut self.scenes[k];
             queue.write_buffer(&gpu.globals, 0, bytemuck::bytes_of(&globals));
+            instances(frame, style, &self.map, &mut gpu.ellipse_scratch, &mut gpu.line_scratch);
+            std::mem::swap(&mut gpu.ellipse_scratch, &mut gpu.ellipse_data);
+            std::mem::swap(&mut gpu.line_scratch, &mut gpu.line_data);
+            // An unchanged picture (paused, or a repaint for the UI alone) is not uploaded again.
+            let unchanged = gpu.uploaded
+                && bytes(&gpu.ellipse_data) == bytes(&gpu.ellipse_scratch)
+                && bytes(&gpu.line_data) == bytes(&gpu.line_scratch);
+            let (ellipses, lines) = (&gpu.ellipse_data, &gpu.line_data);
             if ellipses.len() > gpu.ellipse_capacity {
                 gpu.ellipse_capacity = ellipses.len().next_power_of_two();
                 gpu.ellipses = instance_buffer(
@@ -327,70 +348,17 @@ impl SceneRenderer {
                     gpu.line_capacity * std::mem::size_of::<LineInstance>(),
                 );
             }
-            if !ellipses.is_empty() {
-                queue.write_buffer(&gpu.ellipses, 0, bytemuck::cast_slice(&ellipses));
+            if !ellipses.is_empty() && !unchanged {
+                queue.write_buffer(&gpu.ellipses, 0, bytemuck::cast_slice(ellipses));
             }
-            if !lines.is_empty() {
-                queue.write_buffer(&gpu.lines, 0, bytemuck::cast_slice(&lines));
+            if !lines.is_empty() && !unchanged {
+                queue.write_buffer(&gpu.lines, 0, bytemuck::cast_slice(lines));
             }
             gpu.ellipse_count = ellipses.len() as u32;
             gpu.line_count = lines.len() as u32;
             gpu.viewport = view;
+            gpu.uploaded = true;
         }
-    }
-
-    fn instances(
-        &self,
-        frame: &FrameSnapshot,
-        style: &SceneStyle,
-    ) -> (Vec<EllipseInstance>, Vec<LineInstance>) {
-        let mut ellipses = Vec::with_capacity(frame.particles.len() + frame.particles.len() / 8);
-        let lx = frame.lx;
-        // Walls first, so mobile particles are drawn over them.
-        for pass_walls in [true, false] {
-            for p in frame.particles.iter().filter(|p| p.wall == pass_walls) {
-                let color = style.colour_of(p, &self.map);
-                let inst = |x: f32| EllipseInstance {
-                    center: [x, p.y],
-                    axes: [p.a, p.b],
-                    dir: p.dir,
-                    color,
-                };
-                ellipses.push(inst(p.x));
-                // Periodic images of particles that cross an x edge.
-                if p.x < p.a {
-                    ellipses.push(inst(p.x + lx));
-                }
-                if p.x > lx - p.a {
-                    ellipses.push(inst(p.x - lx));
-                }
-            }
-        }
-        let mut lines = Vec::new();
-        if style.forces
-            && let Some(forces) = &frame.forces
-        {
-            let mean = forces.iter().map(|f| f.force).sum::<f32>() / forces.len().max(1) as f32;
-            let color = colormap::hex(colormap::FORCE_SRGB);
-            let color = [color[0], color[1], color[2], 0.85];
-            for f in forces {
-                let half_width =
-                    (FORCE_HALF_WIDTH * f.force / mean.max(1e-30)).min(FORCE_MAX_HALF_WIDTH);
-                for shift in [0.0, lx, -lx] {
-                    let (x0, x1) = (f.from[0] + shift, f.to[0] + shift);
-                    if x0.max(x1) < 0.0 || x0.min(x1) > lx {
-                        continue;
-                    }
-                    lines.push(LineInstance {
-                        from: [x0, f.from[1]],
-                        to: [x1, f.to[1]],
-                        half_width,
-                        color,
-                    });
-                }
-            }
-        }
-        (ellipses, lines)
     }
 
     /// Draw the prepared scenes into `pass` (each in its viewport, clipped to it).
@@ -417,10 +385,67 @@ impl SceneRenderer {
     }
 }
 
+/// The bytes of instances, for comparing two pictures.
+fn bytes<T: Pod>(v: &[T]) -> &[u8] {
+    bytemuck::cast_slice(v)
+}
+
 /// Keep a viewport inside the target (wgpu rejects viewports and scissors that leave it).
 fn clamp_rect(r: PixelRect, target: [u32; 2]) -> PixelRect {
     let (tw, th) = (target[0] as f32, target[1] as f32);
     let x = r.x.clamp(0.0, tw);
     let y = r.y.clamp(0.0, th);
     PixelRect { x, y, w: r.w.min(tw - x).max(0.0), h: r.h.min(th - y).max(0.0) }
+}
+
+/// The instances of one scene, into `ellipses` and `lines` (cleared first).
+fn instances(
+    frame: &FrameSnapshot,
+    style: &SceneStyle,
+    map: &OrientationMap,
+    ellipses: &mut Vec<EllipseInstance>,
+    lines: &mut Vec<LineInstance>,
+) {
+    ellipses.clear();
+    lines.clear();
+    let lx = frame.lx;
+    // Walls first, so mobile particles are drawn over them.
+    for pass_walls in [true, false] {
+        for p in frame.particles.iter().filter(|p| p.wall == pass_walls) {
+            let color = style.colour_of(p, map);
+            let inst =
+                |x: f32| EllipseInstance { center: [x, p.y], axes: [p.a, p.b], dir: p.dir, color };
+            ellipses.push(inst(p.x));
+            // Periodic images of particles that cross an x edge.
+            if p.x < p.a {
+                ellipses.push(inst(p.x + lx));
+            }
+            if p.x > lx - p.a {
+                ellipses.push(inst(p.x - lx));
+            }
+        }
+    }
+    if style.forces
+        && let Some(forces) = &frame.forces
+    {
+        let mean = forces.iter().map(|f| f.force).sum::<f32>() / forces.len().max(1) as f32;
+        let color = colormap::hex(colormap::FORCE_SRGB);
+        let color = [color[0], color[1], color[2], 0.85];
+        for f in forces {
+            let half_width =
+                (FORCE_HALF_WIDTH * f.force / mean.max(1e-30)).min(FORCE_MAX_HALF_WIDTH);
+            for shift in [0.0, lx, -lx] {
+                let (x0, x1) = (f.from[0] + shift, f.to[0] + shift);
+                if x0.max(x1) < 0.0 || x0.min(x1) > lx {
+                    continue;
+                }
+                lines.push(LineInstance {
+                    from: [x0, f.from[1]],
+                    to: [x1, f.to[1]],
+                    half_width,
+                    color,
+                });
+            }
+        }
+    }
 }
