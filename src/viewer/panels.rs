@@ -25,8 +25,6 @@ pub enum Action {
 /// Colours of the simulations in the plots (the first is the frictionless one in a comparison).
 pub const SIM_COLOURS: [Color32; 2] =
     [Color32::from_rgb(31, 119, 180), Color32::from_rgb(214, 39, 40)];
-/// Most points drawn per line.
-const PLOT_POINTS: usize = 1500;
 
 fn friction_ui(ui: &mut egui::Ui, label: &str, mu: &mut f64) -> bool {
     let mut changed = false;
@@ -249,15 +247,44 @@ fn status_ui(ui: &mut egui::Ui, label: &str, s: &Snapshot) {
     }
 }
 
-/// Every n-th point, so that a line has at most [`PLOT_POINTS`] points (the last one kept).
-fn thinned(x: &[f64], y: &[f64]) -> PlotPoints<'static> {
+/// A line of at most two points per column of a plot `columns` wide: beyond that, each column's
+/// run of samples is drawn by its lowest and highest point (in sample order), which keeps the
+/// envelope (peaks included) that striding would drop. Every point costs triangles, and on
+/// software rasterizers triangles cost frame time.
+fn thinned(x: &[f64], y: &[f64], columns: usize) -> PlotPoints<'static> {
+    PlotPoints::new(envelope(x, y, columns))
+}
+
+/// The points of [`thinned`].
+fn envelope(x: &[f64], y: &[f64], columns: usize) -> Vec<[f64; 2]> {
     let n = x.len().min(y.len());
-    let stride = n.div_ceil(PLOT_POINTS).max(1);
-    let mut pts: Vec<[f64; 2]> = (0..n).step_by(stride).map(|k| [x[k], y[k]]).collect();
-    if n > 0 && !(n - 1).is_multiple_of(stride) {
+    let columns = columns.max(1);
+    if n <= 2 * columns {
+        return (0..n).map(|k| [x[k], y[k]]).collect();
+    }
+    let run = n.div_ceil(columns);
+    let mut pts = Vec::with_capacity(2 * columns + 1);
+    for start in (0..n).step_by(run) {
+        let end = (start + run).min(n);
+        let (mut lo, mut hi) = (start, start);
+        for k in start..end {
+            if y[k] < y[lo] {
+                lo = k;
+            }
+            if y[k] > y[hi] {
+                hi = k;
+            }
+        }
+        let (first, second) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+        pts.push([x[first], y[first]]);
+        if second != first {
+            pts.push([x[second], y[second]]);
+        }
+    }
+    if pts.last().is_some_and(|p| p[0] != x[n - 1] || p[1] != y[n - 1]) {
         pts.push([x[n - 1], y[n - 1]]);
     }
-    PlotPoints::new(pts)
+    pts
 }
 
 /// One plot: its id, title, and whether it shows the fitted relaxation (and the legend).
@@ -286,11 +313,14 @@ fn series_plot(
             // One legend is enough: the colours are the same in every plot.
             plot = plot.legend(Legend::default().position(egui_plot::Corner::RightTop));
         }
+        // Physical pixel columns of the plot.
+        let columns = (width * ui.ctx().pixels_per_point()).ceil() as usize;
         plot.allow_scroll(false).show(ui, |p| {
             for (k, (label, s)) in sims.iter().enumerate() {
                 let colour = SIM_COLOURS[k % SIM_COLOURS.len()];
                 let (x, y) = pick(&s.history);
-                p.line(Line::new(label.clone(), thinned(x, y)).color(colour.gamma_multiply(0.5)));
+                let line = thinned(x, y, columns);
+                p.line(Line::new(label.clone(), line).color(colour.gamma_multiply(0.5)));
                 if let Some(c) = per_cycle(&s.history)
                     && !c.is_empty()
                 {
@@ -402,4 +432,28 @@ pub fn hover_ui(ui: &mut egui::Ui, h: &Hover) {
         egui::FontId::monospace(13.0),
         Color32::from_rgb(30, 30, 34),
     );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::envelope;
+
+    #[test]
+    fn the_envelope_keeps_peaks_that_striding_drops() {
+        // 10 000 samples of a slow wave with one-sample spikes at every 997th sample.
+        let x: Vec<f64> = (0..10_000).map(|k| k as f64).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|&t| if (t as usize) % 997 == 500 { 5.0 } else { (t / 800.0).sin() })
+            .collect();
+        let pts = envelope(&x, &y, 200);
+        assert!(pts.len() <= 2 * 200 + 1, "{} points", pts.len());
+        let spikes = pts.iter().filter(|p| p[1] == 5.0).count();
+        assert_eq!(spikes, 10, "every spike is kept");
+        assert!(pts.windows(2).all(|w| w[0][0] < w[1][0]), "in sample order");
+        assert_eq!(*pts.last().unwrap(), [9999.0, y[9999]], "the newest sample is drawn");
+        assert_eq!(pts[0], [0.0, 0.0]);
+        // Short series are drawn whole.
+        assert_eq!(envelope(&x[..300], &y[..300], 200).len(), 300);
+    }
 }

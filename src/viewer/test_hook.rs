@@ -34,10 +34,27 @@ pub enum Request {
 #[derive(Debug)]
 enum Phase {
     WaitRunning,
-    Steps { from_frame: u64, first: Vec<u64> },
-    Change { sent: Vec<u64>, snapshots: Vec<u64>, seen: Vec<Option<f64>> },
-    Measure { intervals: Vec<f64>, cpu: Vec<f64>, last: Instant },
-    Screenshot { requested: bool },
+    Steps {
+        from_frame: u64,
+        first: Vec<u64>,
+    },
+    Change {
+        sent: Vec<u64>,
+        snapshots: Vec<u64>,
+        seen: Vec<Option<f64>>,
+    },
+    /// Let the run go on (its history grow) before timing (`ARREST_VIEW_TEST_MEASURE_AFTER`).
+    Warm {
+        until: Instant,
+    },
+    Measure {
+        intervals: Vec<f64>,
+        cpu: Vec<f64>,
+        last: Instant,
+    },
+    Screenshot {
+        requested: bool,
+    },
     Done,
 }
 
@@ -135,6 +152,26 @@ impl TestHook {
                     self.report.insert("gamma0_requested".into(), json!(TEST_STRAIN_AMPLITUDE));
                     self.report.insert("gamma0_seen".into(), json!(seen));
                     self.report.insert("snapshots_until_seen".into(), json!(snapshots));
+                    // ARREST_VIEW_TEST_MEASURE_AFTER=<seconds>: time the frames only after that
+                    // long (a long history in the plots).
+                    let after = std::env::var("ARREST_VIEW_TEST_MEASURE_AFTER")
+                        .ok()
+                        .and_then(|v| v.parse::<f64>().ok())
+                        .filter(|s| s.is_finite() && *s > 0.0);
+                    self.phase = match after {
+                        Some(s) => {
+                            Phase::Warm { until: Instant::now() + Duration::from_secs_f64(s) }
+                        }
+                        None => Phase::Measure {
+                            intervals: Vec::new(),
+                            cpu: Vec::new(),
+                            last: Instant::now(),
+                        },
+                    };
+                }
+            }
+            Phase::Warm { until } => {
+                if Instant::now() >= *until {
                     self.phase = Phase::Measure {
                         intervals: Vec::new(),
                         cpu: Vec::new(),
@@ -148,7 +185,11 @@ impl TestHook {
                 if let Some(c) = frame.info().cpu_usage {
                     cpu.push(c as f64);
                 }
-                if intervals.len() >= MEASURED_FRAMES {
+                let frames = std::env::var("ARREST_VIEW_TEST_FRAMES")
+                    .ok()
+                    .and_then(|v| v.parse::<usize>().ok())
+                    .unwrap_or(MEASURED_FRAMES);
+                if intervals.len() >= frames {
                     let median = |v: &mut Vec<f64>| {
                         v.sort_by(f64::total_cmp);
                         v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
@@ -162,6 +203,16 @@ impl TestHook {
                         "frame_ms_max".into(),
                         json!(1e3 * iv.last().copied().unwrap_or(f64::NAN)),
                     );
+                    let p90 = iv.get(iv.len() * 9 / 10).copied().unwrap_or(f64::NAN);
+                    self.report.insert("frame_ms_p90".into(), json!(1e3 * p90));
+                    let slow = iv.iter().filter(|&&t| t > 1.5 / 60.0).count();
+                    self.report.insert("frames_over_25ms".into(), json!(slow));
+                    let samples: Vec<usize> = state
+                        .sims
+                        .iter()
+                        .map(|s| s.latest.as_ref().map_or(0, |l| l.history.len()))
+                        .collect();
+                    self.report.insert("history_samples".into(), json!(samples));
                     self.report.insert("cpu_ms_median".into(), json!(1e3 * median(&mut cp)));
                     self.report.insert("steps_after_measure".into(), json!(Self::steps(state)));
                     self.phase = Phase::Screenshot { requested: false };
