@@ -1,6 +1,7 @@
 //! The real viewer window under Xvfb (software Vulkan, lavapipe): `arrest view` with the
 //! scripted test hook (`ARREST_VIEW_TEST`) renders ellipses, its step count advances between
-//! two frames, and a γ0 change shows up in the next snapshot. Fails where `xvfb-run` is not
+//! two frames, a γ0 change shows up in the next snapshot, the screenshot, .rrd and MP4 buttons
+//! write their files (the MP4 read back by ffprobe), and the hover readout names a particle. Fails where `xvfb-run` is not
 //! installed (`./setup.sh` installs it), unless `ARREST_SKIP_WINDOW_TEST=1` says to skip it.
 //! Prints the measured frame rate.
 #![cfg(feature = "gui")]
@@ -61,6 +62,34 @@ fn scripted_view(name: &str, args: &[&str]) -> Option<(serde_json::Value, Vec<u8
         let len = std::fs::metadata(&rrd).map_or(0, |m| m.len());
         assert!(len > 1000, "{} has {len} bytes\n{json}", rrd.display());
     }
+    // The "record MP4" button, pressed with the γ0 change and again after the timing: an MP4
+    // that ffprobe reads, with the frames the recorder says it wrote.
+    let movie = dir.join("arrest-view-movie-1.mp4");
+    let said = json["messages"]
+        .as_array()
+        .and_then(|m| m.iter().filter_map(|m| m.as_str()).find(|m| m.contains(".mp4 (")))
+        .unwrap_or_else(|| panic!("the recorder never reported the movie\n{json}"))
+        .to_string();
+    let probe = Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-select_streams", "v:0"])
+        .args(["-show_entries", "stream=nb_read_frames,width,height", "-of", "csv=p=0"])
+        .arg(&movie)
+        .output()
+        .expect("ffprobe runs (./setup.sh installs ffmpeg)");
+    let text = String::from_utf8_lossy(&probe.stdout).trim().to_string();
+    assert!(probe.status.success(), "ffprobe {}: {}", movie.display(), text);
+    let fields: Vec<u64> = text.split(',').filter_map(|f| f.trim().parse().ok()).collect();
+    assert_eq!(fields.len(), 3, "ffprobe said {text:?}");
+    let frames = fields[2];
+    assert!(frames >= 2, "the movie has {frames} frames");
+    assert!(said.contains(&format!("({frames} frames)")), "{said} vs {frames} frames read");
+    // The hover readout: Xvfb's pointer rests at the screen centre, over the left scene.
+    let hover = &json["hover"];
+    let particle = hover["particle"].as_u64().unwrap_or_else(|| panic!("no hover\n{json}"));
+    let angle = hover["angle_deg"].as_f64().expect("hover angle");
+    assert!((-90.0..=90.0).contains(&angle), "hover angle {angle}");
+    assert!(hover["contacts"].as_u64().is_some_and(|c| c <= 16), "{hover}");
+    assert!(particle < 10_000, "{hover}");
     let png = json["screenshot"].as_str().expect("a screenshot");
     let img = image::open(png).expect("screenshot PNG").to_rgba8();
     let size = [img.width(), img.height()];

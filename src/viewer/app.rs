@@ -433,12 +433,13 @@ impl eframe::App for ViewerApp {
             }
         });
         let requests = match &mut self.test {
-            Some(test) => test.frame(ui.ctx(), frame, &mut self.state),
+            Some(test) => test.frame(ui.ctx(), frame, &mut self.state, self.hover.as_ref()),
             None => Vec::new(),
         };
         for r in requests {
             match r {
                 Request::Screenshot => self.screenshot(),
+                Request::ToggleMovie => self.toggle_movie(),
                 #[cfg(feature = "rrd")]
                 Request::ToggleRrd => self.state.toggle_rrd(),
                 #[cfg(not(feature = "rrd"))]

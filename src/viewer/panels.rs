@@ -22,6 +22,11 @@ pub enum Action {
     ToggleMovie,
 }
 
+/// Per-cycle values are drawn as markers up to this many cycles, as a line beyond.
+const MAX_CYCLE_MARKERS: usize = 60;
+/// Closest spacing of plot grid lines, in points.
+const PLOT_GRID_MIN_SPACING: f32 = 30.0;
+
 /// Colours of the simulations in the plots (the first is the frictionless one in a comparison).
 pub const SIM_COLOURS: [Color32; 2] =
     [Color32::from_rgb(31, 119, 180), Color32::from_rgb(214, 39, 40)];
@@ -307,6 +312,10 @@ fn series_plot(
         ui.label(RichText::new(title).small().strong());
         let mut plot = Plot::new(id)
             .show_background(false)
+            // Only the coarser grid lines (at least 30 points apart; egui_plot's default starts at
+            // 8): each line is shaded across the whole plot, and the fine ones cost about 1.5 ms
+            // a frame on a software rasterizer for no legible gain in plots this small.
+            .grid_spacing(egui::Rangef::new(PLOT_GRID_MIN_SPACING, 300.0))
             .width(width)
             .height((ui.available_height() - 6.0).max(120.0));
         if fit {
@@ -324,11 +333,16 @@ fn series_plot(
                 if let Some(c) = per_cycle(&s.history)
                     && !c.is_empty()
                 {
-                    p.points(
-                        Points::new(format!("{label}, per cycle"), PlotPoints::new(c.to_vec()))
-                            .color(colour)
-                            .radius(2.5),
-                    );
+                    let name = format!("{label}, per cycle");
+                    if c.len() <= MAX_CYCLE_MARKERS {
+                        let points = PlotPoints::new(c.to_vec());
+                        p.points(Points::new(name, points).color(colour).radius(2.5));
+                    } else {
+                        // Past that many, markers (tens of triangles each) become a line.
+                        let (x, y): (Vec<f64>, Vec<f64>) = c.iter().map(|q| (q[0], q[1])).unzip();
+                        let line = thinned(&x, &y, columns);
+                        p.line(Line::new(name, line).color(colour).width(2.0));
+                    }
                 }
                 if fit && let Some(r) = &s.relaxation {
                     let curve = r.curve(100);

@@ -2,10 +2,12 @@
 //! simulation runs, it notes the step counts seen at two frames 20 frames apart, moves γ0 to
 //! [`TEST_STRAIN_AMPLITUDE`] and counts the snapshots until the change shows, measures frame
 //! times over [`MEASURED_FRAMES`] frames, takes a screenshot of the window (`<file>.png`), writes
-//! the JSON report and closes the window. On the way it presses "screenshot (PNG)" and "record to
-//! .rrd" (the recording is closed when the window closes). Not for users: nothing in the UI refers to it.
+//! the JSON report and closes the window. On the way it presses "screenshot (PNG)", "record to
+//! .rrd" (the recording is closed when the window closes) and "record MP4" (stopped after the
+//! timing, and waited for), and notes the first hover readout. Not for users: nothing in the UI refers to it.
 
 use super::app::ViewerState;
+use super::canvas::Hover;
 use super::protocol::{Command, WorkerStatus};
 use anyhow::{Context, Result};
 use serde_json::json;
@@ -19,6 +21,8 @@ pub const TEST_STRAIN_AMPLITUDE: f64 = 0.2;
 const STEP_FRAMES: u64 = 20;
 /// Frames timed.
 const MEASURED_FRAMES: usize = 180;
+/// Longest wait for the movie to be written after "stop MP4".
+const MOVIE_WAIT: Duration = Duration::from_secs(60);
 /// The script gives up after this long.
 const TIMEOUT: Duration = Duration::from_secs(900);
 
@@ -29,6 +33,8 @@ pub enum Request {
     Screenshot,
     /// The "record to .rrd" button.
     ToggleRrd,
+    /// The "record MP4" / "stop MP4" button.
+    ToggleMovie,
 }
 
 #[derive(Debug)]
@@ -52,8 +58,10 @@ enum Phase {
         cpu: Vec<f64>,
         last: Instant,
     },
+    /// Take a screenshot of the window, once the movie is written (or after [`MOVIE_WAIT`]).
     Screenshot {
         requested: bool,
+        since: Instant,
     },
     Done,
 }
@@ -86,15 +94,33 @@ impl TestHook {
         state.sims.iter().map(|s| s.latest.as_ref().map_or(0, |l| l.step)).collect()
     }
 
-    /// Called at the end of every frame; returns what the app should do for the script.
+    /// Called at the end of every frame with the particle under the pointer, if any; returns
+    /// what the app should do for the script.
     pub fn frame(
         &mut self,
         ctx: &egui::Context,
         frame: &eframe::Frame,
         state: &mut ViewerState,
+        hover: Option<&Hover>,
     ) -> Vec<Request> {
         let mut requests = Vec::new();
         self.frame += 1;
+        // The first hover readout (Xvfb's pointer rests at the screen centre, over the scenes).
+        if let Some(h) = hover
+            && !self.report.contains_key("hover")
+        {
+            self.report.insert(
+                "hover".into(),
+                json!({
+                    "scene": h.scene,
+                    "particle": h.particle,
+                    "angle_deg": h.angle_deg,
+                    "contacts": h.contacts,
+                    "max_overlap": h.max_overlap,
+                    "wall": h.wall,
+                }),
+            );
+        }
         ctx.request_repaint();
         if self.started.elapsed() > TIMEOUT && !matches!(self.phase, Phase::Done) {
             self.report.insert("timeout".into(), json!(true));
@@ -127,6 +153,7 @@ impl TestHook {
                     state.broadcast(Command::SetStrainAmplitude(TEST_STRAIN_AMPLITUDE));
                     requests.push(Request::Screenshot);
                     requests.push(Request::ToggleRrd);
+                    requests.push(Request::ToggleMovie);
                     let n = state.sims.len();
                     self.phase = Phase::Change { sent, snapshots: vec![0; n], seen: vec![None; n] };
                 }
@@ -215,10 +242,16 @@ impl TestHook {
                     self.report.insert("history_samples".into(), json!(samples));
                     self.report.insert("cpu_ms_median".into(), json!(1e3 * median(&mut cp)));
                     self.report.insert("steps_after_measure".into(), json!(Self::steps(state)));
-                    self.phase = Phase::Screenshot { requested: false };
+                    requests.push(Request::ToggleMovie);
+                    self.phase = Phase::Screenshot { requested: false, since: Instant::now() };
                 }
             }
-            Phase::Screenshot { requested } => {
+            Phase::Screenshot { requested, since } => {
+                // The recorder reports the movie once ffmpeg has closed it.
+                let movie_written = state.messages.iter().any(|m| m.contains(".mp4 ("));
+                if !movie_written && since.elapsed() < MOVIE_WAIT {
+                    return requests;
+                }
                 if !*requested {
                     let slot = Arc::clone(&self.image);
                     ctx.request_screenshot(move |img| {
