@@ -207,3 +207,68 @@ fn the_viewer_samples_the_headless_schedule() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Poll `state` until `accept` holds for the newest snapshots of all its simulations.
+fn until(
+    state: &mut arrest::viewer::ViewerState,
+    what: &str,
+    accept: impl Fn(&[&Snapshot]) -> bool,
+) {
+    let end = std::time::Instant::now() + WAIT;
+    while std::time::Instant::now() < end {
+        state.poll();
+        let latest: Vec<&Snapshot> = state.sims.iter().filter_map(|s| s.latest.as_ref()).collect();
+        if latest.len() == state.sims.len() && accept(&latest) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    panic!("timed out waiting for {what}");
+}
+
+/// The comparison's sides differ in the chosen parameter only: switching to γ0 gives the left
+/// side's μp to both and γ0 0.1 vs 1; switching to the preparation restarts random vs
+/// pre-sheared at one γ0. Through the real app state and workers.
+#[test]
+fn comparison_sides_differ_in_the_chosen_parameter_only() {
+    use arrest::viewer::{Differ, Scene, ViewerState};
+    let sets = vec!["particles.count=60".to_string()];
+    let presets = ViewerState::presets_of(&Scene::Comparison, &sets).expect("demo presets");
+    let cache =
+        std::env::temp_dir().join(format!("arrest-viewer-test-{}-differ", std::process::id()));
+    let mut state =
+        ViewerState::new(Scene::Comparison, presets, Some(cache), sets, egui::Context::default())
+            .expect("the comparison starts");
+    until(&mut state, "both sides running with μp 0 and 0.4", |s| {
+        s.iter().all(|s| s.status == WorkerStatus::Running)
+            && s[0].params.friction == 0.0
+            && s[1].params.friction == 0.4
+    });
+
+    state.set_differ(Differ::StrainAmplitude);
+    until(&mut state, "γ0 0.1 vs 1 at μp 0", |s| {
+        s[0].params.strain_amplitude == Some(0.1)
+            && s[1].params.strain_amplitude == Some(1.0)
+            && s.iter().all(|s| s.params.friction == 0.0)
+    });
+    assert!(state.sims[1].label.starts_with("γ0 = 1,"), "{}", state.sims[1].label);
+    // A shared control (μp now) sets both sides; the differing one only its own.
+    state.set_friction(0, 0.2);
+    state.set_strain_amplitude(1, 0.5);
+    until(&mut state, "μp 0.2 on both, γ0 0.1 vs 0.5", |s| {
+        s.iter().all(|s| s.params.friction == 0.2)
+            && s[0].params.strain_amplitude == Some(0.1)
+            && s[1].params.strain_amplitude == Some(0.5)
+    });
+    let label = |s: &Snapshot| s.frame.as_ref().map(|f| f.info.label.clone()).unwrap_or_default();
+    until(&mut state, "the frames' labels follow", |s| label(s[1]).starts_with("γ0 = 0.5,"));
+
+    state.set_differ(Differ::Preparation);
+    until(&mut state, "random vs pre-sheared at one γ0", |s| {
+        s[0].preparation == PreparationKind::Random
+            && s[1].preparation == PreparationKind::Presheared
+            && s.iter().all(|s| s.params.strain_amplitude == Some(0.1))
+            && s.iter().all(|s| s.status == WorkerStatus::Running)
+    });
+    assert!(state.sims[0].label.starts_with("random start"), "{}", state.sims[0].label);
+}

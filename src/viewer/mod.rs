@@ -17,7 +17,7 @@ mod recorder;
 mod test_hook;
 pub mod worker;
 
-pub use app::{Scene, ViewerState};
+pub use app::{Differ, Scene, ViewerState};
 
 use crate::cli::UsageError;
 use anyhow::Result;

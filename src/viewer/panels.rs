@@ -4,7 +4,7 @@
 //! readout. Each `_ui` function draws and turns user input into commands; state lives in
 //! [`ViewerState`].
 
-use super::app::{COMPARISON, Scene, ViewerState};
+use super::app::{COMPARISON, Differ, Scene, ViewerState};
 use super::canvas::Hover;
 use super::protocol::{Command, History, Snapshot, WorkerStatus};
 use crate::render::ColourMode;
@@ -91,58 +91,75 @@ pub fn controls_ui(ui: &mut egui::Ui, state: &mut ViewerState, movie: bool) -> V
     }
     ui.separator();
 
+    // What the sides of a comparison differ in.
+    if state.comparing() {
+        ui.horizontal(|ui| {
+            ui.label("sides differ in:");
+            let mut d = state.controls.differ;
+            for choice in Differ::ALL {
+                ui.radio_value(&mut d, choice, choice.name());
+            }
+            if d != state.controls.differ {
+                state.set_differ(d);
+            }
+        });
+        ui.separator();
+    }
+    // One control per side for the parameter the sides differ in, one for all otherwise.
+    let sides = |state: &ViewerState, param: Differ| -> Vec<(usize, &'static str)> {
+        if state.comparing() && state.controls.differ == param {
+            vec![(0, "left:"), (1, "right:")]
+        } else {
+            vec![(0, "")]
+        }
+    };
+
     // Drive.
     ui.label(RichText::new("shear").strong());
-    let c = &mut state.controls;
-    let g = ui.add(
-        egui::Slider::new(&mut c.strain_amplitude, 1e-3..=10.0)
+    for (k, label) in sides(state, Differ::StrainAmplitude) {
+        let mut g = state.controls.strain_amplitude[k];
+        let slider = egui::Slider::new(&mut g, 1e-3..=10.0)
             .logarithmic(true)
-            .text("γ0")
-            .max_decimals(4),
-    );
+            .text(format!("γ0 {label}").trim_end().to_string())
+            .max_decimals(4);
+        if ui.add(slider).changed() {
+            state.set_strain_amplitude(k, g);
+        }
+    }
+    let c = &mut state.controls;
     let j = ui.add(
         egui::Slider::new(&mut c.viscous_number, 1e-4..=1.0)
             .logarithmic(true)
             .text("J'")
             .max_decimals(5),
     );
-    let (g_changed, j_changed) = (g.changed(), j.changed());
-    let (g_value, j_value) = (c.strain_amplitude, c.viscous_number);
-    if g_changed {
-        state.broadcast(Command::SetStrainAmplitude(g_value));
-    }
-    if j_changed {
-        state.broadcast(Command::SetViscousNumber(j_value));
+    if j.changed() {
+        let j = state.controls.viscous_number;
+        state.broadcast(Command::SetViscousNumber(j));
     }
     ui.separator();
     ui.label(RichText::new("friction").strong());
-    let labels: Vec<String> = if state.sims.len() > 1 {
-        vec!["left:".into(), "right:".into()]
-    } else {
-        vec![String::new()]
-    };
-    for k in 0..state.controls.friction.len().min(state.sims.len()) {
+    for (k, label) in sides(state, Differ::Friction) {
         let mut mu = state.controls.friction[k];
-        if friction_ui(ui, &labels[k.min(labels.len() - 1)], &mut mu) {
-            state.controls.friction[k] = mu;
-            state.sims[k].worker.send(Command::SetFriction(mu));
+        if friction_ui(ui, label, &mut mu) {
+            state.set_friction(k, mu);
         }
     }
     ui.separator();
 
     // Preparation and run control.
     ui.label(RichText::new("run").strong());
-    ui.horizontal(|ui| {
-        ui.label("preparation:");
-        let prep = &mut state.controls.preparation;
-        let before = *prep;
-        ui.radio_value(prep, PreparationKind::Random, "random");
-        ui.radio_value(prep, PreparationKind::Presheared, "pre-sheared");
-        if *prep != before {
-            let p = *prep;
-            state.broadcast(Command::Reset { preparation: p });
-        }
-    });
+    for (k, label) in sides(state, Differ::Preparation) {
+        ui.horizontal(|ui| {
+            ui.label(format!("preparation {label}").trim_end().to_string() + ":");
+            let mut prep = state.controls.preparation[k];
+            ui.radio_value(&mut prep, PreparationKind::Random, "random");
+            ui.radio_value(&mut prep, PreparationKind::Presheared, "pre-sheared");
+            if prep != state.controls.preparation[k] {
+                state.set_preparation(k, prep);
+            }
+        });
+    }
     ui.horizontal(|ui| {
         let paused = state.controls.paused;
         if ui.button(if paused { "resume" } else { "pause" }).clicked() {
@@ -154,8 +171,7 @@ pub fn controls_ui(ui: &mut egui::Ui, state: &mut ViewerState, movie: bool) -> V
             state.broadcast(Command::Step);
         }
         if ui.button("reset").clicked() {
-            let p = state.controls.preparation;
-            state.broadcast(Command::Reset { preparation: p });
+            state.reset();
         }
     });
     ui.horizontal(|ui| {

@@ -30,6 +30,8 @@ pub enum Command {
     SetFriction(f64),
     /// Set the viscous number J' (oscillatory) or J (steady).
     SetViscousNumber(f64),
+    /// Rename the simulation (the label drawn above its scene).
+    SetLabel(String),
     /// Stop stepping (snapshots keep coming when something changes).
     Pause,
     /// Step again.

@@ -149,8 +149,7 @@ impl TestHook {
                     self.report.insert("steps_second".into(), json!(Self::steps(state)));
                     self.report.insert("frames_between".into(), json!(self.frame - *from_frame));
                     let sent = state.sims.iter().map(|s| s.received).collect();
-                    state.controls.strain_amplitude = TEST_STRAIN_AMPLITUDE;
-                    state.broadcast(Command::SetStrainAmplitude(TEST_STRAIN_AMPLITUDE));
+                    state.set_strain_amplitude(0, TEST_STRAIN_AMPLITUDE);
                     requests.push(Request::Screenshot);
                     requests.push(Request::ToggleRrd);
                     requests.push(Request::ToggleMovie);

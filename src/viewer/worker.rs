@@ -446,6 +446,13 @@ impl Worker {
             Command::SetFriction(mu) => {
                 self.set_live(LiveChange { friction: Some(mu), ..Default::default() })?
             }
+            Command::SetLabel(label) => {
+                self.label = label;
+                self.stale = true;
+                if self.paused {
+                    self.publish();
+                }
+            }
             Command::SetViscousNumber(j) => {
                 self.set_live(LiveChange { viscous_number: Some(j), ..Default::default() })?
             }
