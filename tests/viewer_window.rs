@@ -62,7 +62,7 @@ fn scripted_view(name: &str, args: &[&str]) -> Option<(serde_json::Value, Vec<u8
         let len = std::fs::metadata(&rrd).map_or(0, |m| m.len());
         assert!(len > 1000, "{} has {len} bytes\n{json}", rrd.display());
     }
-    // The "record MP4" button, pressed with the γ0 change and again after the timing: an MP4
+    // The "record MP4" button, pressed after the timing and again 60 frames later: an MP4
     // that ffprobe reads, with the frames the recorder says it wrote.
     let movie = dir.join("arrest-view-movie-1.mp4");
     let said = json["messages"]

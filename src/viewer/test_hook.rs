@@ -3,8 +3,8 @@
 //! [`TEST_STRAIN_AMPLITUDE`] and counts the snapshots until the change shows, measures frame
 //! times over [`MEASURED_FRAMES`] frames, takes a screenshot of the window (`<file>.png`), writes
 //! the JSON report and closes the window. On the way it presses "screenshot (PNG)", "record to
-//! .rrd" (the recording is closed when the window closes) and "record MP4" (stopped after the
-//! timing, and waited for), and notes the first hover readout. Not for users: nothing in the UI refers to it.
+//! .rrd" (the recording is closed when the window closes), after the timing "record MP4" (stopped
+//! [`MOVIE_FRAMES`] frames later, and waited for), and notes the first hover readout. Not for users: nothing in the UI refers to it.
 
 use super::app::ViewerState;
 use super::canvas::Hover;
@@ -21,6 +21,8 @@ pub const TEST_STRAIN_AMPLITUDE: f64 = 0.2;
 const STEP_FRAMES: u64 = 20;
 /// Frames timed.
 const MEASURED_FRAMES: usize = 180;
+/// Window frames between "record MP4" and "stop MP4".
+const MOVIE_FRAMES: u64 = 60;
 /// Longest wait for the movie to be written after "stop MP4".
 const MOVIE_WAIT: Duration = Duration::from_secs(60);
 /// The script gives up after this long.
@@ -57,6 +59,10 @@ enum Phase {
         intervals: Vec<f64>,
         cpu: Vec<f64>,
         last: Instant,
+    },
+    /// Record a short movie ("record MP4", then "stop MP4" [`MOVIE_FRAMES`] frames later).
+    Movie {
+        frames: u64,
     },
     /// Take a screenshot of the window, once the movie is written (or after [`MOVIE_WAIT`]).
     Screenshot {
@@ -152,7 +158,6 @@ impl TestHook {
                     state.set_strain_amplitude(0, TEST_STRAIN_AMPLITUDE);
                     requests.push(Request::Screenshot);
                     requests.push(Request::ToggleRrd);
-                    requests.push(Request::ToggleMovie);
                     let n = state.sims.len();
                     self.phase = Phase::Change { sent, snapshots: vec![0; n], seen: vec![None; n] };
                 }
@@ -241,6 +246,14 @@ impl TestHook {
                     self.report.insert("history_samples".into(), json!(samples));
                     self.report.insert("cpu_ms_median".into(), json!(1e3 * median(&mut cp)));
                     self.report.insert("steps_after_measure".into(), json!(Self::steps(state)));
+                    // The movie after the timing: its off-screen frames share the cores.
+                    requests.push(Request::ToggleMovie);
+                    self.phase = Phase::Movie { frames: 0 };
+                }
+            }
+            Phase::Movie { frames } => {
+                *frames += 1;
+                if *frames >= MOVIE_FRAMES {
                     requests.push(Request::ToggleMovie);
                     self.phase = Phase::Screenshot { requested: false, since: Instant::now() };
                 }
