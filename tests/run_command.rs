@@ -347,3 +347,39 @@ fn presets_are_listed() {
     let out = run_ok(&["presets", "--show", "quick"]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("name = \"quick\""));
 }
+
+/// A preparation-cache entry that cannot be read (another version's format, or damaged) is
+/// prepared again, with a warning, and replaced: the run gives the same files as with a good one.
+#[test]
+fn an_unreadable_cache_entry_is_prepared_again() {
+    let dir = scratch("stale-cache");
+    let cache = dir.join("cache");
+    let run = |name: &str| {
+        let out = dir.join(name);
+        let o = run_ok(&[
+            "run",
+            "quick",
+            "--out",
+            out.to_str().unwrap(),
+            "--cache",
+            cache.to_str().unwrap(),
+            "--quiet",
+        ]);
+        (data_files(&out), String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    let (first, _) = run("first");
+    let entries: Vec<PathBuf> = std::fs::read_dir(&cache)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "state"))
+        .collect();
+    assert_eq!(entries.len(), 1, "one cached preparation: {entries:?}");
+    std::fs::write(&entries[0], b"not a state file").unwrap();
+    let (second, stderr) = run("second");
+    assert!(stderr.contains("preparing it again"), "{stderr}");
+    assert!(first == second, "a re-prepared packing gives the same run");
+    let rewritten = std::fs::read(&entries[0]).unwrap();
+    assert!(rewritten.len() > 1000, "the entry was replaced ({} bytes)", rewritten.len());
+    let (_, stderr) = run("third");
+    assert!(!stderr.contains("preparing it again"), "the replaced entry is read: {stderr}");
+}

@@ -154,10 +154,15 @@ pub fn prepare(
     let cached = cache.map(|dir| dir.join(format!("prep-{key:016x}.state")));
     if let Some(path) = &cached
         && path.exists()
-        && let Ok(file) = state_file::load(path)
     {
-        let system = System::from_state(file.state)?;
-        return Ok((system, file.preparation));
+        match state_file::load(path) {
+            Ok(file) => {
+                let system = System::from_state(file.state)?;
+                return Ok((system, file.preparation));
+            }
+            // A cache entry from another version (or damaged) is prepared again and replaced.
+            Err(e) => eprintln!("warning: {e:#}; preparing it again"),
+        }
     }
     let packing = preset.packing();
     let opts = preset.schedule();
