@@ -1,7 +1,8 @@
 //! The real viewer window under Xvfb (software Vulkan, lavapipe): `arrest view` with the
 //! scripted test hook (`ARREST_VIEW_TEST`) renders ellipses, its step count advances between
 //! two frames, a γ0 change shows up in the next snapshot, the screenshot, .rrd and MP4 buttons
-//! write their files (the MP4 read back by ffprobe), and the hover readout names a particle. Fails where `xvfb-run` is not
+//! write their files (the MP4 read back by ffprobe), the hover readout names a particle, and
+//! scroll, drag and double click zoom, pan and reset the view. Fails where `xvfb-run` is not
 //! installed (`./setup.sh` installs it), unless `ARREST_SKIP_WINDOW_TEST=1` says to skip it.
 //! Prints the measured frame rate.
 #![cfg(feature = "gui")]
@@ -90,6 +91,25 @@ fn scripted_view(name: &str, args: &[&str]) -> Option<(serde_json::Value, Vec<u8
     assert!((-90.0..=90.0).contains(&angle), "hover angle {angle}");
     assert!(hover["contacts"].as_u64().is_some_and(|c| c <= 16), "{hover}");
     assert!(particle < 10_000, "{hover}");
+    // Scroll, drag and double-click, given to egui as input events on the canvas: the wheel
+    // zooms in about the pointer, a drag 80 px to the right moves the view's centre left (the
+    // content follows the pointer) and leaves y alone, a double click restores the whole box.
+    let f = |k: &str| json[k].as_f64().unwrap_or_else(|| panic!("no {k}\n{json}"));
+    let v = |k: &str| -> [f64; 2] {
+        let a = json[k].as_array().unwrap_or_else(|| panic!("no {k}\n{json}"));
+        [a[0].as_f64().unwrap(), a[1].as_f64().unwrap()]
+    };
+    assert_eq!(f("zoom_before"), 1.0);
+    let zoom = f("zoom_after_scroll");
+    assert!(zoom > 1.2 && zoom < 40.0, "zoom after scrolling: {zoom}");
+    let (before, after) = (v("pan_before_drag"), v("pan_after_drag"));
+    assert!(after[0] < before[0] - 0.1, "drag right: pan {before:?} → {after:?}");
+    assert!(
+        (after[1] - before[1]).abs() < 1e-6,
+        "a horizontal drag moved y: {before:?} → {after:?}"
+    );
+    assert_eq!(f("zoom_after_double_click"), 1.0);
+    assert_eq!(v("pan_after_double_click"), [0.0, 0.0]);
     let png = json["screenshot"].as_str().expect("a screenshot");
     let img = image::open(png).expect("screenshot PNG").to_rgba8();
     let size = [img.width(), img.height()];

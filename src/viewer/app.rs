@@ -521,6 +521,12 @@ impl eframe::App for ViewerApp {
             .to_normalized_gamma_f32()
     }
 
+    fn raw_input_hook(&mut self, _ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        if let Some(test) = &mut self.test {
+            test.raw_input(raw_input);
+        }
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let fresh = self.state.poll();
         if let Some(r) = &self.recorder {
@@ -593,7 +599,9 @@ impl eframe::App for ViewerApp {
             }
         });
         let requests = match &mut self.test {
-            Some(test) => test.frame(ui.ctx(), frame, &mut self.state, self.hover.as_ref()),
+            Some(test) => {
+                test.frame(ui.ctx(), frame, &mut self.state, self.hover.as_ref(), &self.view)
+            }
             None => Vec::new(),
         };
         for r in requests {

@@ -4,10 +4,11 @@
 //! times over [`MEASURED_FRAMES`] frames, takes a screenshot of the window (`<file>.png`), writes
 //! the JSON report and closes the window. On the way it presses "screenshot (PNG)", "record to
 //! .rrd" (the recording is closed when the window closes), after the timing "record MP4" (stopped
-//! [`MOVIE_FRAMES`] frames later, and waited for), and notes the first hover readout. Not for users: nothing in the UI refers to it.
+//! [`MOVIE_FRAMES`] frames later, and waited for), scrolls, drags and double-clicks on the canvas
+//! through egui's input (noting zoom and pan after each), and notes the first hover readout. Not for users: nothing in the UI refers to it.
 
 use super::app::ViewerState;
-use super::canvas::Hover;
+use super::canvas::{Hover, View};
 use super::protocol::{Command, WorkerStatus};
 use anyhow::{Context, Result};
 use serde_json::json;
@@ -21,6 +22,9 @@ pub const TEST_STRAIN_AMPLITUDE: f64 = 0.2;
 const STEP_FRAMES: u64 = 20;
 /// Frames timed.
 const MEASURED_FRAMES: usize = 180;
+/// Where the scripted gestures start (window points: the window's centre, over the first scene
+/// in both layouts, where Xvfb's pointer rests).
+const GESTURE_AT: [f32; 2] = [640.0, 400.0];
 /// Window frames between "record MP4" and "stop MP4".
 const MOVIE_FRAMES: u64 = 60;
 /// Longest wait for the movie to be written after "stop MP4".
@@ -64,6 +68,10 @@ enum Phase {
     Movie {
         frames: u64,
     },
+    /// Scroll, drag and double-click on the canvas through egui's input (one step per frame).
+    Gestures {
+        step: u32,
+    },
     /// Take a screenshot of the window, once the movie is written (or after [`MOVIE_WAIT`]).
     Screenshot {
         requested: bool,
@@ -80,6 +88,8 @@ pub struct TestHook {
     phase: Phase,
     report: serde_json::Map<String, serde_json::Value>,
     image: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
+    /// Input events to give the next frame (the scripted gestures).
+    events: Vec<egui::Event>,
 }
 
 impl TestHook {
@@ -93,6 +103,7 @@ impl TestHook {
             phase: Phase::WaitRunning,
             report: serde_json::Map::new(),
             image: Arc::new(Mutex::new(None)),
+            events: Vec::new(),
         })
     }
 
@@ -108,6 +119,7 @@ impl TestHook {
         frame: &eframe::Frame,
         state: &mut ViewerState,
         hover: Option<&Hover>,
+        view: &View,
     ) -> Vec<Request> {
         let mut requests = Vec::new();
         self.frame += 1;
@@ -255,8 +267,54 @@ impl TestHook {
                 *frames += 1;
                 if *frames >= MOVIE_FRAMES {
                     requests.push(Request::ToggleMovie);
-                    self.phase = Phase::Screenshot { requested: false, since: Instant::now() };
+                    self.phase = Phase::Gestures { step: 0 };
                 }
+            }
+            Phase::Gestures { step } => {
+                let at = |x: f32| egui::pos2(GESTURE_AT[0] + x, GESTURE_AT[1]);
+                let button = |x: f32, pressed: bool| egui::Event::PointerButton {
+                    pos: at(x),
+                    button: egui::PointerButton::Primary,
+                    pressed,
+                    modifiers: egui::Modifiers::NONE,
+                };
+                let e = &mut self.events;
+                match *step {
+                    0 => {
+                        self.report.insert("zoom_before".into(), json!(view.zoom));
+                        e.push(egui::Event::PointerMoved(at(0.0)));
+                        e.push(egui::Event::MouseWheel {
+                            unit: egui::MouseWheelUnit::Point,
+                            delta: egui::vec2(0.0, 150.0),
+                            phase: egui::TouchPhase::Move,
+                            source: egui::MouseWheelSource::Unknown,
+                            modifiers: egui::Modifiers::NONE,
+                        });
+                    }
+                    // Smooth scrolling spreads the wheel over a few frames.
+                    40 => {
+                        self.report.insert("zoom_after_scroll".into(), json!(view.zoom));
+                        self.report.insert("pan_before_drag".into(), json!(view.pan));
+                        e.push(button(0.0, true));
+                    }
+                    41..=50 => e.push(egui::Event::PointerMoved(at(8.0 * (*step - 40) as f32))),
+                    51 => e.push(button(80.0, false)),
+                    53 => {
+                        self.report.insert("pan_after_drag".into(), json!(view.pan));
+                        e.push(egui::Event::PointerMoved(at(0.0)));
+                    }
+                    // A double click resets the view.
+                    54 | 56 => e.push(button(0.0, true)),
+                    55 | 57 => e.push(button(0.0, false)),
+                    60 => {
+                        self.report.insert("zoom_after_double_click".into(), json!(view.zoom));
+                        self.report.insert("pan_after_double_click".into(), json!(view.pan));
+                        self.phase = Phase::Screenshot { requested: false, since: Instant::now() };
+                        return requests;
+                    }
+                    _ => {}
+                }
+                *step += 1;
             }
             Phase::Screenshot { requested, since } => {
                 // The recorder reports the movie once ffmpeg has closed it.
@@ -295,6 +353,11 @@ impl TestHook {
             Phase::Done => {}
         }
         requests
+    }
+
+    /// Give the frame about to start the scripted input events (from `App::raw_input_hook`).
+    pub fn raw_input(&mut self, raw: &mut egui::RawInput) {
+        raw.events.append(&mut self.events);
     }
 
     fn finish(&mut self, ctx: &egui::Context, state: &ViewerState) {
