@@ -27,6 +27,19 @@ fn run_ok(args: &[&str]) -> Output {
     out
 }
 
+/// `arrest run quick --out OUT --cache CACHE --quiet`, which must succeed.
+fn run_quick(out: &Path, cache: &Path) -> Output {
+    run_ok(&[
+        "run",
+        "quick",
+        "--out",
+        out.to_str().unwrap(),
+        "--cache",
+        cache.to_str().unwrap(),
+        "--quiet",
+    ])
+}
+
 /// Every output file except `summary.json`, whose `run` block records wall time and threads.
 fn data_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files = Vec::new();
@@ -51,16 +64,7 @@ fn data_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn quick_run_writes_every_file_with_real_values() {
     let dir = scratch("quick");
     let out = dir.join("run");
-    let cache = dir.join("cache");
-    run_ok(&[
-        "run",
-        "quick",
-        "--out",
-        out.to_str().unwrap(),
-        "--cache",
-        cache.to_str().unwrap(),
-        "--quiet",
-    ]);
+    run_quick(&out, &dir.join("cache"));
     let ts = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let mut lines = ts.lines();
     assert_eq!(
@@ -356,15 +360,7 @@ fn an_unreadable_cache_entry_is_prepared_again() {
     let cache = dir.join("cache");
     let run = |name: &str| {
         let out = dir.join(name);
-        let o = run_ok(&[
-            "run",
-            "quick",
-            "--out",
-            out.to_str().unwrap(),
-            "--cache",
-            cache.to_str().unwrap(),
-            "--quiet",
-        ]);
+        let o = run_quick(&out, &cache);
         (data_files(&out), String::from_utf8_lossy(&o.stderr).to_string())
     };
     let (first, _) = run("first");
