@@ -10,7 +10,7 @@
 mod common;
 use arrest::core::preparation::{self, PackingSpec, ScheduleOptions};
 use arrest::core::stability::stability;
-use arrest::core::{CoreError, Drive, Guards, ModelParams, Particle, System};
+use arrest::core::{CoreError, Drive, Guards, Integrator, ModelParams, Particle, System};
 use arrest::measure::instant::{MeasureSet, Window, sample};
 use common::*;
 use std::f64::consts::FRAC_PI_2;
@@ -226,33 +226,52 @@ fn ellipses_starting_exactly_touching() {
 fn nested_near_overlaps_are_refused_by_the_guard() {
     // A bad initial state: the second ellipse almost on top of the first (crossed, and nearly
     // concentric and parallel). The guard refuses the first step and names the pair; the state
-    // is left as it was.
+    // is left as it was. With either integrator, and also when a measurement evaluated the
+    // start state just before (the step then reuses that evaluation).
     for (label, theta1, dx) in [("crossed", FRAC_PI_2, 1e-3), ("parallel", 0.0, 1e-9)] {
-        let mut s = pair(
-            ellipse(10.0, 5.0, 0.0, 1.0, 3.0),
-            ellipse(10.0 + dx, 5.0, theta1, 1.0, 3.0),
-            3.0,
-            0.0,
-        );
-        let before = s.to_state();
-        match s.step() {
-            Err(CoreError::Numerical(msg)) => {
-                assert!(msg.contains("particles 0 and 1") && msg.contains("overlap"), "{msg}");
-                assert!(msg.contains("step 1"), "{msg}");
+        for integrator in [Integrator::Heun, Integrator::Euler] {
+            for measured in [false, true] {
+                let label = format!("{label}, {integrator:?}, measured first: {measured}");
+                let mut s = pair(
+                    ellipse(10.0, 5.0, 0.0, 1.0, 3.0),
+                    ellipse(10.0 + dx, 5.0, theta1, 1.0, 3.0),
+                    3.0,
+                    0.0,
+                );
+                s.set_params(ModelParams { integrator, ..s.params().clone() }).unwrap();
+                if measured {
+                    assert_eq!(s.contacts().count(), 1, "{label}");
+                }
+                let before = s.to_state();
+                match s.step() {
+                    Err(CoreError::Numerical(msg)) => {
+                        assert!(
+                            msg.contains("particles 0 and 1") && msg.contains("overlap"),
+                            "{label}: {msg}"
+                        );
+                        assert!(msg.starts_with("step 1 "), "{label}: {msg}");
+                    }
+                    other => panic!("{label}: expected the overlap guard, got {other:?}"),
+                }
+                // The whole state (poses, time, springs, warm starts), compared through Debug:
+                // warm starts of pairs out of contact are NaN, which == never equals.
+                let after = s.to_state();
+                assert_eq!(
+                    format!("{before:?}"),
+                    format!("{after:?}"),
+                    "{label}: a refused step must be undone"
+                );
+                assert_eq!(s.steps(), 0);
+                // Without the guard the solver still gives finite forces (the non-finite check
+                // is always on) that push them apart.
+                s.set_guards(Guards::default()).unwrap();
+                s.step().unwrap_or_else(|e| panic!("{label}, unguarded: {e}"));
+                let first = s.max_overlap_ratio();
+                s.run(200).unwrap_or_else(|e| panic!("{label}, unguarded: {e}"));
+                let last = s.max_overlap_ratio();
+                assert!(last < 0.5 * first, "{label}: overlap {first:.3e} → {last:.3e}");
             }
-            other => panic!("{label}: expected the overlap guard, got {other:?}"),
         }
-        let after = s.to_state();
-        assert_eq!(before.pose, after.pose, "{label}: a refused step must be undone");
-        assert_eq!(s.steps(), 0);
-        // Without the guard the solver still gives finite forces (the non-finite check is
-        // always on) that push them apart.
-        s.set_guards(Guards::default()).unwrap();
-        s.step().unwrap_or_else(|e| panic!("{label}, unguarded: {e}"));
-        let first = s.max_overlap_ratio();
-        s.run(200).unwrap_or_else(|e| panic!("{label}, unguarded: {e}"));
-        let last = s.max_overlap_ratio();
-        assert!(last < 0.5 * first, "{label}: overlap {first:.3e} → {last:.3e}, not pushed apart");
     }
 }
 

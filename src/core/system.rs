@@ -250,6 +250,10 @@ pub struct System {
     wall_velocity: [WallVelocity; 2],
     walls0: WallState,
     stage0_current: bool,
+    /// The report of the stage-0 evaluation made by [`System::ensure_evaluated`] (for a
+    /// measurement), which the next step reuses instead of evaluating again: its overlaps and
+    /// non-finite forces are the step's too.
+    stage0_report: PassReport,
     last_report: PassReport,
     cells: CellList,
     counters: StepCounters,
@@ -420,6 +424,7 @@ impl System {
             wall_velocity: [WallVelocity::default(); 2],
             walls0: WallState::default(),
             stage0_current: false,
+            stage0_report: PassReport::default(),
             last_report: PassReport::default(),
             cells: CellList::default(),
             counters: StepCounters::default(),
@@ -676,7 +681,7 @@ impl System {
     /// next step reuses them.
     pub fn ensure_evaluated(&mut self) {
         if !self.stage0_current {
-            self.evaluate_stage(0, Advance::None);
+            self.stage0_report = self.evaluate_stage(0, Advance::None);
             self.stage0_current = true;
         }
     }
@@ -750,7 +755,7 @@ impl System {
         let mut report = match self.params.integrator {
             Integrator::Euler => {
                 let mut r = if self.stage0_current {
-                    self.particle_pass(0, Advance::Euler)
+                    PassReport::merge(self.stage0_report, self.particle_pass(0, Advance::Euler))
                 } else {
                     self.evaluate_stage(0, Advance::Euler)
                 };
@@ -759,7 +764,7 @@ impl System {
             }
             Integrator::Heun => {
                 let r0 = if self.stage0_current {
-                    self.particle_pass(0, Advance::Predictor)
+                    PassReport::merge(self.stage0_report, self.particle_pass(0, Advance::Predictor))
                 } else {
                     self.evaluate_stage(0, Advance::Predictor)
                 };
@@ -1233,6 +1238,7 @@ impl System {
             wall_velocity: [WallVelocity::default(); 2],
             walls0: WallState::default(),
             stage0_current: false,
+            stage0_report: PassReport::default(),
             last_report: PassReport { max_displacement2: d2, ..PassReport::default() },
             cells: CellList::default(),
             counters: StepCounters::default(),
