@@ -69,6 +69,18 @@ impl Drive {
         }
     }
 
+    /// The strain amplitude γ0 (oscillatory drives) and the viscous number J or J' (shear
+    /// drives), as set.
+    pub fn parameters(&self) -> (Option<f64>, Option<f64>) {
+        match *self {
+            Drive::None => (None, None),
+            Drive::Steady { viscous_number } => (None, Some(viscous_number)),
+            Drive::Oscillatory { strain_amplitude, viscous_number } => {
+                (Some(strain_amplitude), Some(viscous_number))
+            }
+        }
+    }
+
     /// Oscillation period T = 2π γ0/γ̇0 (None for non-oscillatory drives).
     pub fn period(&self) -> Option<f64> {
         match *self {
@@ -79,20 +91,21 @@ impl Drive {
         }
     }
 
-    /// Time from phase 0 until the accumulated strain γ_acc = ∫|γ̇| dt reaches `strain` (None
-    /// without a drive). Oscillatory: each quarter period accumulates γ0, as γ0 sin ωτ in the
-    /// quarters where |γ| grows and γ0 (1 − cos ωτ) where it shrinks (ω = γ̇0/γ0).
+    /// Time (in η_f/P) from phase ψ = 0 (the start of the drive, not its current phase) until
+    /// the accumulated strain γ_acc = ∫|γ̇| dt reaches `strain` ≥ 0; None without a drive.
+    /// Oscillatory: each quarter period T/4 accumulates γ0, as γ0 sin ωτ in the quarters where
+    /// |γ| grows and γ0 (1 − cos ωτ) where it shrinks (ω = 2π/T).
     pub fn time_to_accumulate(&self, strain: f64) -> Option<f64> {
-        let rate = self.shear_rate_amplitude();
+        let strain = strain.max(0.0);
         match *self {
             Drive::None => None,
-            Drive::Steady { .. } => Some(strain / rate),
+            Drive::Steady { .. } => Some(strain / self.shear_rate_amplitude()),
             Drive::Oscillatory { strain_amplitude: g0, .. } => {
-                let omega = rate / g0;
+                let period = self.period()?;
                 let quarters = (strain / g0).floor();
                 let rest = ((strain - quarters * g0) / g0).clamp(0.0, 1.0);
                 let tau = if quarters % 2.0 == 0.0 { rest.asin() } else { (1.0 - rest).acos() };
-                Some((quarters * 0.5 * PI + tau) / omega)
+                Some((quarters + tau / (0.5 * PI)) * 0.25 * period)
             }
         }
     }

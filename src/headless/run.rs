@@ -10,7 +10,6 @@
 //! files to the checkpoint and ends byte-identical to an uninterrupted one.
 
 use super::summary::{self, CYCLES_HEADER, HALFCYCLES_HEADER, TIMESERIES_HEADER, finite};
-use crate::core::drive::Drive;
 use crate::core::preparation::{self, PreparationRecord, Progress as PrepProgress};
 use crate::core::stability::stability;
 use crate::core::{Guards, System};
@@ -99,15 +98,11 @@ impl Plan {
             DriveKind::Steady => ((preset.run.strain / m.sample_every).round() as u64).max(1),
             DriveKind::None => ((preset.run.time / m.sample_every).round() as u64).max(1),
         };
-        let strain_amplitude = match drive {
-            Drive::Oscillatory { strain_amplitude, .. } => strain_amplitude,
-            _ => 0.0,
-        };
         Plan {
             schedule,
             last_sample,
             rate_amplitude: drive.shear_rate_amplitude(),
-            strain_amplitude,
+            strain_amplitude: drive.parameters().0.unwrap_or(0.0),
         }
     }
 
@@ -665,7 +660,7 @@ pub fn resume(
                 });
             }
         }
-        cycle_buffer = Some(CycleBuffer::resumed(spc, samples));
+        cycle_buffer = Some(CycleBuffer::resumed(spc, start, samples));
     }
     let mut runner = Runner {
         plan,

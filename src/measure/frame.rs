@@ -64,14 +64,7 @@ impl FrameInfo {
     /// The numbers of `system` now: its drive (γ0, J) and μp as the system has them (live
     /// changes included), its γ_acc, and φ, Z, S2, θ from its latest sample `s`. No note.
     pub fn of(system: &System, label: impl Into<String>, s: &crate::measure::Sample) -> FrameInfo {
-        use crate::core::Drive;
-        let (strain_amplitude, viscous_number) = match system.drive().drive {
-            Drive::Oscillatory { strain_amplitude, viscous_number } => {
-                (Some(strain_amplitude), Some(viscous_number))
-            }
-            Drive::Steady { viscous_number } => (None, Some(viscous_number)),
-            Drive::None => (None, None),
-        };
+        let (strain_amplitude, viscous_number) = system.drive().drive.parameters();
         FrameInfo {
             label: label.into(),
             strain_amplitude,

@@ -23,7 +23,7 @@ use std::f64::consts::TAU;
 
 /// What the schedule is evenly spaced in.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Spacing {
+enum Spacing {
     /// Oscillation phase ψ: this many samples per period 2π.
     Phase {
         /// n_c.
@@ -31,7 +31,7 @@ pub enum Spacing {
     },
     /// Accumulated strain γ_acc, this far apart.
     AccumulatedStrain(f64),
-    /// Time, this far apart (t0).
+    /// Time, this far apart (in η_f/P, the unit of `System::time`).
     Time(f64),
 }
 
@@ -54,11 +54,6 @@ impl SampleSchedule {
             Drive::None => Spacing::Time(sample_every),
         };
         SampleSchedule { spacing }
-    }
-
-    /// What the samples are spaced in.
-    pub fn spacing(&self) -> Spacing {
-        self.spacing
     }
 
     /// n_c for an oscillatory drive.
@@ -100,11 +95,6 @@ impl SampleSchedule {
         // The smallest k with k > behind.
         (behind.floor() + 1.0).max(0.0) as u64
     }
-
-    /// Whether sample `k` falls on a cycle boundary (ψ = 2πm).
-    pub fn closes_cycle(&self, k: u64) -> bool {
-        self.samples_per_cycle().is_some_and(|n| k.is_multiple_of(n))
-    }
 }
 
 /// The samples of the oscillation cycle in progress: a cycle opens at a sample on ψ = 2πm and
@@ -112,6 +102,8 @@ impl SampleSchedule {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CycleBuffer {
     samples_per_cycle: usize,
+    /// Schedule index of the first sample held.
+    start: u64,
     samples: Vec<CycleSample>,
 }
 
@@ -119,15 +111,13 @@ impl CycleBuffer {
     /// An empty buffer for cycles of `samples_per_cycle` samples.
     pub fn new(samples_per_cycle: u64) -> CycleBuffer {
         let n = samples_per_cycle.max(1) as usize;
-        CycleBuffer { samples_per_cycle: n, samples: Vec::with_capacity(n + 1) }
+        CycleBuffer { samples_per_cycle: n, start: 0, samples: Vec::with_capacity(n + 1) }
     }
 
-    /// A buffer holding the cycle in progress (a resumed run's last rows); `samples` must start
-    /// on a cycle boundary.
-    pub fn resumed(samples_per_cycle: u64, samples: Vec<CycleSample>) -> CycleBuffer {
-        let mut b = CycleBuffer::new(samples_per_cycle);
-        b.samples = samples;
-        b
+    /// A buffer holding the cycle in progress (a resumed run's last rows), whose first sample is
+    /// sample `start` of the schedule, on a cycle boundary.
+    pub fn resumed(samples_per_cycle: u64, start: u64, samples: Vec<CycleSample>) -> CycleBuffer {
+        CycleBuffer { start, samples, ..CycleBuffer::new(samples_per_cycle) }
     }
 
     /// The samples of the cycle in progress (all n_c + 1 of them right after it closed).
@@ -136,21 +126,25 @@ impl CycleBuffer {
     }
 
     /// Add sample `k` of the schedule (on a cycle boundary when `k` is a multiple of n_c). Returns
-    /// the completed period, n_c + 1 samples from boundary to boundary, when `s` closes one.
-    /// Samples before the first boundary belong to no complete cycle and are not kept.
+    /// the completed period, n_c + 1 consecutive samples from boundary to boundary, when `s`
+    /// closes one. A sample that does not follow the last one held (the schedule restarted)
+    /// drops the cycle in progress; samples before the next boundary belong to no complete
+    /// cycle and are not kept.
     pub fn push(&mut self, k: u64, s: CycleSample) -> Option<&[CycleSample]> {
         let n = self.samples_per_cycle;
-        let boundary = k.is_multiple_of(n as u64);
         if self.samples.len() == n + 1 {
             // The last cycle closed: its last sample opens this one.
             self.samples.drain(..n);
+            self.start += n as u64;
         }
-        if boundary && self.samples.len() != n {
-            // A boundary that does not close a full cycle (the first one, or after a gap) opens one.
+        if !self.samples.is_empty() && k != self.start + self.samples.len() as u64 {
             self.samples.clear();
         }
-        if self.samples.is_empty() && !boundary {
-            return None;
+        if self.samples.is_empty() {
+            if !k.is_multiple_of(n as u64) {
+                return None;
+            }
+            self.start = k;
         }
         self.samples.push(s);
         (self.samples.len() == n + 1).then_some(&self.samples[..])
@@ -295,6 +289,22 @@ mod tests {
         let closed: Vec<f64> = b.push(8, sample(8.0)).unwrap().iter().map(|s| s.time).collect();
         assert_eq!(closed, vec![4.0, 5.0, 6.0, 7.0, 8.0]);
         for k in 9..12 {
+            assert!(b.push(k, sample(k as f64)).is_none());
+        }
+        let closed: Vec<f64> = b.push(12, sample(12.0)).unwrap().iter().map(|s| s.time).collect();
+        assert_eq!(closed, vec![8.0, 9.0, 10.0, 11.0, 12.0]);
+    }
+
+    #[test]
+    fn a_gap_in_the_indices_drops_the_partial_cycle() {
+        let mut b = CycleBuffer::new(4);
+        for k in 0..3 {
+            assert!(b.push(k, sample(k as f64)).is_none());
+        }
+        // Samples 3–6 never came (no clear): 7 follows no sample held, 8 opens a cycle.
+        assert!(b.push(7, sample(7.0)).is_none());
+        assert!(b.samples().is_empty());
+        for k in 8..12 {
             assert!(b.push(k, sample(k as f64)).is_none());
         }
         let closed: Vec<f64> = b.push(12, sample(12.0)).unwrap().iter().map(|s| s.time).collect();

@@ -11,7 +11,6 @@ use super::protocol::{
     Command, History, LiveParams, ParticleExtras, Slot, Snapshot, Speed, WorkerStatus,
 };
 use crate::core::System;
-use crate::core::drive::Drive;
 use crate::core::preparation::Progress as PrepProgress;
 use crate::core::system::LiveChange;
 use crate::headless::outputs::{fidelity_note, frame_info};
@@ -205,15 +204,13 @@ impl Sampler {
         }
     }
 
-    /// The drive changed: the same kind of schedule continues where the new drive's clock is
-    /// (phase and accumulated strain are continuous), but the cycle in progress mixes two drives
-    /// and is dropped.
-    fn drive_changed(&mut self, preset: &Preset, system: &System) {
-        let (next, next_rrd_frame) = (self.next, self.next_rrd_frame);
-        *self = Sampler::new(preset, system);
-        // The samples due at this step are taken already.
-        self.next = self.next.max(next);
-        self.next_rrd_frame = next_rrd_frame;
+    /// The drive changed (γ0 or J'): the schedule depends only on the kind of drive, which a
+    /// live change keeps, and phase and accumulated strain are continuous, so it continues; the
+    /// cycle in progress mixes two drives and is dropped.
+    fn drive_changed(&mut self) {
+        if let Some(c) = &mut self.cycle {
+            c.clear();
+        }
     }
 }
 
@@ -267,13 +264,7 @@ fn live_of(preset: &Preset) -> LiveParams {
 /// The live parameters as the simulation itself has them — what snapshots and frames report,
 /// so that a change shows only once it has reached the system.
 fn live_in(system: &System) -> LiveParams {
-    let (strain_amplitude, viscous_number) = match system.drive().drive {
-        Drive::None => (None, None),
-        Drive::Steady { viscous_number } => (None, Some(viscous_number)),
-        Drive::Oscillatory { strain_amplitude, viscous_number } => {
-            (Some(strain_amplitude), Some(viscous_number))
-        }
-    };
+    let (strain_amplitude, viscous_number) = system.drive().drive.parameters();
     LiveParams { strain_amplitude, friction: system.params().friction, viscous_number }
 }
 
@@ -519,7 +510,7 @@ impl Worker {
                 change.strain_amplitude.is_some() || change.viscous_number.is_some();
             system.set_live(change).context("changing a parameter")?;
             if drive_changed && let Some(sampler) = &mut self.sampler {
-                sampler.drive_changed(&self.preset, system);
+                sampler.drive_changed();
             }
         }
         if let Some(g) = change.strain_amplitude {
@@ -678,10 +669,7 @@ impl Worker {
                 && let Some(samples) = buffer.push(k, CycleSample::of(&s))
             {
                 let drive = system.drive().drive;
-                let amplitude = match drive {
-                    Drive::Oscillatory { strain_amplitude, .. } => strain_amplitude,
-                    _ => 0.0,
-                };
+                let amplitude = drive.parameters().0.unwrap_or(0.0);
                 let c = cycle_averages(samples, drive.shear_rate_amplitude(), amplitude);
                 // θ over the cycle's samples after its opening one: the newest n_c of the history
                 // (thinning keeps the newest half whole).
