@@ -145,17 +145,10 @@ fn packing(args: &BenchArgs, n: usize, alpha: f64, mu: f64) -> Result<System> {
     let path = args
         .cache
         .join(format!("bench-n{n}-a{alpha}-mu{mu}-k{}-s{}.state", args.stiffness, args.seed));
-    if path.exists() {
-        match state_file::load(&path) {
-            Ok(file) => {
-                let mut system = System::from_state(file.state)?;
-                let friction = crate::core::LiveChange { friction: Some(mu), ..Default::default() };
-                system.set_live(friction)?;
-                return Ok(system);
-            }
-            // A cache entry from another version (or damaged) is prepared again and replaced.
-            Err(e) => eprintln!("warning: {e:#}; preparing it again"),
-        }
+    if let Some(file) = state_file::load_cached(&path) {
+        let mut system = System::from_state(file.state)?;
+        system.set_live(crate::core::LiveChange { friction: Some(mu), ..Default::default() })?;
+        return Ok(system);
     }
     eprintln!(
         "bench: preparing a sheared packing of {n} particles (α = {alpha}, μp = {mu}); cached in {}",

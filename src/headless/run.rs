@@ -147,17 +147,9 @@ pub fn prepare(
     }
     let key = cache_key(preset);
     let cached = cache.map(|dir| dir.join(format!("prep-{key:016x}.state")));
-    if let Some(path) = &cached
-        && path.exists()
-    {
-        match state_file::load(path) {
-            Ok(file) => {
-                let system = System::from_state(file.state)?;
-                return Ok((system, file.preparation));
-            }
-            // A cache entry from another version (or damaged) is prepared again and replaced.
-            Err(e) => eprintln!("warning: {e:#}; preparing it again"),
-        }
+    if let Some(file) = cached.as_deref().and_then(state_file::load_cached) {
+        let system = System::from_state(file.state)?;
+        return Ok((system, file.preparation));
     }
     let packing = preset.packing();
     let opts = preset.schedule();

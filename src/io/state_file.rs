@@ -240,6 +240,16 @@ pub fn save(path: &Path, file: &StateFile) -> Result<()> {
     write_atomic(path, &encode(file)?)
 }
 
+/// A cache entry at `path`, if there is one that can be read. One that cannot (another
+/// version's format, or damaged) is reported on stderr and treated as missing, so that the
+/// caller prepares the state again and replaces it.
+pub fn load_cached(path: &Path) -> Option<StateFile> {
+    if !path.exists() {
+        return None;
+    }
+    load(path).map_err(|e| eprintln!("warning: {e:#}; preparing it again")).ok()
+}
+
 /// Load a state file.
 pub fn load(path: &Path) -> Result<StateFile> {
     let bytes = fs::read(path).with_context(|| format!("reading state file {}", path.display()))?;
