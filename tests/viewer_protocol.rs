@@ -1,6 +1,8 @@
-//! The viewer's worker protocol without a window: slider commands reach the running simulation
-//! in the next snapshot, pause stops the step count, step advances exactly one step, and reset
-//! restores the prepared state. Uses the small `quick` preset.
+//! The viewer's worker protocol and app state without a window: slider commands reach the
+//! running simulation in the next snapshot, pause stops the step count, step advances exactly
+//! one step, reset restores the prepared state, steps-per-frame paces the worker, the worker
+//! samples on `arrest run`'s schedule (also across a live γ0 change), and the comparison's sides
+//! differ in the chosen parameter only. Uses the small `quick` preset.
 #![cfg(feature = "gui")]
 
 use arrest::scene::Preset;
@@ -245,12 +247,26 @@ fn comparison_sides_differ_in_the_chosen_parameter_only() {
             && s[1].params.friction == 0.4
     });
 
+    // Everything but the chosen parameter is the same on both sides, and both restarted.
+    let same_rest = |s: &[&Snapshot]| {
+        s[0].params.viscous_number == s[1].params.viscous_number
+            && s[0].params.viscous_number.is_some()
+    };
+    // Paused, a restart shows as step 0 in the next snapshots.
+    state.broadcast(Command::Pause);
+    until(&mut state, "both paused", |s| {
+        s.iter().all(|s| s.status == WorkerStatus::Paused && s.step > 0)
+    });
     state.set_differ(Differ::StrainAmplitude);
-    until(&mut state, "γ0 0.1 vs 1 at μp 0", |s| {
+    until(&mut state, "γ0 0.1 vs 1 at μp 0, both pre-sheared, restarted", |s| {
         s[0].params.strain_amplitude == Some(0.1)
             && s[1].params.strain_amplitude == Some(1.0)
             && s.iter().all(|s| s.params.friction == 0.0)
+            && s.iter().all(|s| s.preparation == PreparationKind::Presheared)
+            && same_rest(s)
+            && s.iter().all(|s| s.step == 0)
     });
+    state.broadcast(Command::Resume);
     assert!(state.sims[1].label.starts_with("γ0 = 1,"), "{}", state.sims[1].label);
     // A shared control (μp now) sets both sides; the differing one only its own.
     state.set_friction(0, 0.2);
@@ -264,11 +280,56 @@ fn comparison_sides_differ_in_the_chosen_parameter_only() {
     until(&mut state, "the frames' labels follow", |s| label(s[1]).starts_with("γ0 = 0.5,"));
 
     state.set_differ(Differ::Preparation);
-    until(&mut state, "random vs pre-sheared at one γ0", |s| {
+    until(&mut state, "random vs pre-sheared at one γ0 and μp", |s| {
         s[0].preparation == PreparationKind::Random
             && s[1].preparation == PreparationKind::Presheared
             && s.iter().all(|s| s.params.strain_amplitude == Some(0.1))
+            && s.iter().all(|s| s.params.friction == 0.2)
+            && same_rest(s)
             && s.iter().all(|s| s.status == WorkerStatus::Running)
     });
     assert!(state.sims[0].label.starts_with("random start"), "{}", state.sims[0].label);
+}
+
+/// A live γ0 change in the middle of a cycle keeps the schedule on the phase grid: every cycle
+/// that closes afterwards ends at ψ = 2πm, where the imposed strain γ = γ0 sin ψ is zero to
+/// within the half step (MODEL.md's ≥ 60 steps per period bounds it by γ0 sin(π/60)). A
+/// schedule restarted in time at the change would end its cycles at the change's phase.
+#[test]
+fn after_a_live_gamma0_change_cycles_still_close_at_zero_phase() {
+    let cache =
+        std::env::temp_dir().join(format!("arrest-viewer-test-{}-live", std::process::id()));
+    let config = WorkerConfig {
+        cache: Some(cache),
+        speed: Speed::StepsPerFrame(50),
+        ..WorkerConfig::new(quick(), "live change")
+    };
+    let w = WorkerHandle::spawn(config, || {}).expect("worker starts");
+    let spc = quick().measure.samples_per_cycle as usize;
+    // A third of the way into the second cycle.
+    let before =
+        w.wait_for(WAIT, |s| s.history.len() > spc + spc / 3).expect("one and a third cycles");
+    assert!(w.send(Command::SetStrainAmplitude(0.2)));
+    let changed_at = w
+        .wait_for(WAIT, |s| s.params.strain_amplitude == Some(0.2))
+        .expect("the change arrives")
+        .accumulated_strain;
+    let cycles_before = before.history.cycle_nematic_order.len();
+    let s = w
+        .wait_for(WAIT, |s| {
+            s.history.cycle_nematic_order.iter().filter(|c| c[0] > changed_at).count() >= 2
+        })
+        .expect("two cycles after the change");
+    let h = &s.history;
+    assert!(cycles_before >= 1);
+    for c in h.cycle_nematic_order.iter().filter(|c| c[0] > changed_at) {
+        let k = h
+            .accumulated_strain
+            .iter()
+            .position(|&g| g == c[0])
+            .expect("the closing sample is in the history");
+        let strain = h.strain[k];
+        let bound = 0.2 * (std::f64::consts::PI / 60.0).sin();
+        assert!(strain.abs() <= bound, "a cycle closed at γ = {strain} (bound {bound})");
+    }
 }
