@@ -109,11 +109,6 @@ pub struct ViewerState {
     repaint: egui::Context,
 }
 
-/// A built-in preset by name, or a preset file by path, with the overrides applied.
-fn load_builtin(name: &str, sets: &[String]) -> Result<Preset> {
-    crate::cli::run::resolve_preset(Some(name), sets)
-}
-
 impl ViewerState {
     /// Start the simulations of `scene`, whose presets ([`ViewerState::presets_of`]) are given.
     pub fn new(
@@ -158,7 +153,7 @@ impl ViewerState {
                     .collect()
             }
             Scene::Single(name) => {
-                let p = load_builtin(name, sets)?;
+                let p = crate::cli::run::resolve_preset(Some(name), sets)?;
                 vec![(format!("{} — μp = {}", p.name, p.particles.friction), p)]
             }
         })

@@ -1,6 +1,7 @@
 //! `arrest view [PRESET]`: the interactive viewer (eframe/egui on wgpu). With no preset it opens
 //! the comparison of the paper's point: frictionless vs frictional (μp = 0.4) pre-sheared
-//! ellipses under the same oscillatory shear, side by side.
+//! ellipses under the same oscillatory shear, side by side (the sides can be made to differ in γ0
+//! or the preparation instead).
 //!
 //! - [`protocol`]: commands, snapshots and the latest-wins slot between UI and workers;
 //! - [`worker`]: the simulation thread (prepare, step, sample, publish);

@@ -3,9 +3,12 @@
 //! [`TEST_STRAIN_AMPLITUDE`] and counts the snapshots until the change shows, measures frame
 //! times over [`MEASURED_FRAMES`] frames, takes a screenshot of the window (`<file>.png`), writes
 //! the JSON report and closes the window. On the way it presses "screenshot (PNG)", "record to
-//! .rrd" (the recording is closed when the window closes), after the timing "record MP4" (stopped
-//! [`MOVIE_FRAMES`] frames later, and waited for), scrolls, drags and double-clicks on the canvas
-//! through egui's input (noting zoom and pan after each), and notes the first hover readout. Not for users: nothing in the UI refers to it.
+//! .rrd" (the recording is closed when the window closes), after the timing "record MP4"
+//! (stopped [`MOVIE_FRAMES`] frames later, and waited for), scrolls, drags and double-clicks on
+//! the canvas through egui's input (noting zoom and pan after each), and notes the first hover
+//! readout. Timing options: `ARREST_VIEW_TEST_FRAMES` (frames timed), `ARREST_VIEW_TEST_PAUSED`
+//! (pause the simulations first), `ARREST_VIEW_TEST_MEASURE_AFTER` (seconds to wait first).
+//! Not for users: nothing in the UI refers to it.
 
 use super::app::ViewerState;
 use super::canvas::{Hover, View};
@@ -90,6 +93,8 @@ pub struct TestHook {
     image: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
     /// Input events to give the next frame (the scripted gestures).
     events: Vec<egui::Event>,
+    /// Frames timed (`ARREST_VIEW_TEST_FRAMES`, default [`MEASURED_FRAMES`]).
+    measured_frames: usize,
 }
 
 impl TestHook {
@@ -104,6 +109,10 @@ impl TestHook {
             report: serde_json::Map::new(),
             image: Arc::new(Mutex::new(None)),
             events: Vec::new(),
+            measured_frames: std::env::var("ARREST_VIEW_TEST_FRAMES")
+                .ok()
+                .and_then(|v| v.parse::<usize>().ok())
+                .unwrap_or(MEASURED_FRAMES),
         })
     }
 
@@ -228,11 +237,7 @@ impl TestHook {
                 if let Some(c) = frame.info().cpu_usage {
                     cpu.push(c as f64);
                 }
-                let frames = std::env::var("ARREST_VIEW_TEST_FRAMES")
-                    .ok()
-                    .and_then(|v| v.parse::<usize>().ok())
-                    .unwrap_or(MEASURED_FRAMES);
-                if intervals.len() >= frames {
+                if intervals.len() >= self.measured_frames {
                     let median = |v: &mut Vec<f64>| {
                         v.sort_by(f64::total_cmp);
                         v.get(v.len() / 2).copied().unwrap_or(f64::NAN)

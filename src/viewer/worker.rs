@@ -1,5 +1,6 @@
 //! The simulation worker: one background thread per simulation that prepares a packing, steps
-//! it, samples the measurements on the headless schedule (T / samples_per_cycle), and publishes
+//! it, samples the measurements on `arrest run`'s schedule ([`SampleSchedule`]: the phase grid of
+//! an oscillation, accumulated strain under steady shear), and publishes
 //! [`Snapshot`]s into a latest-wins [`Slot`], calling the repaint hook after each. Commands come
 //! in over a channel and are applied between steps; parameter changes go through the core's
 //! single setter [`System::set_live`], so contact history is kept.
