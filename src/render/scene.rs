@@ -128,8 +128,6 @@ struct SceneGpu {
     /// Where the next picture's instances are built, before they are compared with the last.
     ellipse_scratch: Vec<EllipseInstance>,
     line_scratch: Vec<LineInstance>,
-    /// Whether the buffers hold `ellipse_data` and `line_data`.
-    uploaded: bool,
 }
 
 /// GPU resources for drawing scenes.
@@ -291,7 +289,6 @@ impl SceneRenderer {
                 line_data: Vec::new(),
                 ellipse_scratch: Vec::new(),
                 line_scratch: Vec::new(),
-                uploaded: false,
             });
         }
         self.scenes.truncate(scenes.len());
@@ -328,8 +325,8 @@ impl SceneRenderer {
             std::mem::swap(&mut gpu.ellipse_scratch, &mut gpu.ellipse_data);
             std::mem::swap(&mut gpu.line_scratch, &mut gpu.line_data);
             // An unchanged picture (paused, or a repaint for the UI alone) is not uploaded again.
-            let unchanged = gpu.uploaded
-                && bytes(&gpu.ellipse_data) == bytes(&gpu.ellipse_scratch)
+            // (Both start empty, so a first picture with anything in it differs.)
+            let unchanged = bytes(&gpu.ellipse_data) == bytes(&gpu.ellipse_scratch)
                 && bytes(&gpu.line_data) == bytes(&gpu.line_scratch);
             let (ellipses, lines) = (&gpu.ellipse_data, &gpu.line_data);
             if ellipses.len() > gpu.ellipse_capacity {
@@ -357,7 +354,6 @@ impl SceneRenderer {
             gpu.ellipse_count = ellipses.len() as u32;
             gpu.line_count = lines.len() as u32;
             gpu.viewport = view;
-            gpu.uploaded = true;
         }
     }
 

@@ -37,6 +37,16 @@ impl Default for View {
 }
 
 impl View {
+    /// Zoom by `factor` (clamped to 1..=[`MAX_ZOOM`]) about pixel `p` of viewport `rect`: the
+    /// world point under `p` stays under it.
+    pub fn zoom_about(&mut self, frame: &FrameSnapshot, rect: PixelRect, p: [f32; 2], factor: f32) {
+        let before = self.camera(frame).world_at(frame, rect, p[0], p[1]);
+        self.zoom = (self.zoom * factor).clamp(1.0, MAX_ZOOM);
+        let after = self.camera(frame).world_at(frame, rect, p[0], p[1]);
+        self.pan[0] += before[0] - after[0];
+        self.pan[1] += before[1] - after[1];
+    }
+
     /// The camera of `frame`.
     pub fn camera(&self, frame: &FrameSnapshot) -> Camera {
         let whole = Camera::whole(frame);
@@ -246,12 +256,7 @@ pub fn canvas_ui(
         if scroll != 0.0
             && let Some(k) = layout.views.iter().position(|v| contains(v, p))
         {
-            let f = frames[k];
-            let before = view.camera(f).world_at(f, layout.views[k], p.x, p.y);
-            view.zoom = (view.zoom * (scroll * 0.003).exp()).clamp(1.0, MAX_ZOOM);
-            let after = view.camera(f).world_at(f, layout.views[k], p.x, p.y);
-            view.pan[0] += before[0] - after[0];
-            view.pan[1] += before[1] - after[1];
+            view.zoom_about(frames[k], layout.views[k], [p.x, p.y], (scroll * 0.003).exp());
         }
     }
     if view.zoom <= 1.0 {
@@ -344,5 +349,16 @@ mod tests {
         let ([x0, x1], [y0, y1]) = zoomed.window(&f);
         assert_eq!(([x0, x1], [y0, y1]), ([4.75, 7.25], [1.75, 4.25]));
         assert_eq!(zoomed.world_at(&f, view, 300.0, 250.0), [6.0, 3.0]);
+        // Zooming about a pointer off the centre keeps the world point under it.
+        let mut v = View::default();
+        let p = [150.0, 120.0];
+        let under = v.camera(&f).world_at(&f, view, p[0], p[1]);
+        v.zoom_about(&f, view, p, 3.0);
+        assert_eq!(v.zoom, 3.0);
+        let after = v.camera(&f).world_at(&f, view, p[0], p[1]);
+        assert!((after[0] - under[0]).abs() < 1e-5 && (after[1] - under[1]).abs() < 1e-5);
+        assert!(v.pan != [0.0, 0.0], "off-centre zoom pans");
+        v.zoom_about(&f, view, p, 100.0);
+        assert_eq!(v.zoom, MAX_ZOOM, "clamped");
     }
 }
