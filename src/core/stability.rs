@@ -2,12 +2,12 @@
 //!
 //! Heun and explicit Euler applied to ζẋ = −kx are stable for λδt ≤ 2 with λ = k/ζ (both
 //! methods' stability regions cross the negative real axis at −2). In a packing the stiffest
-//! mode is about λ_max = 2 Z_max k_n/ζ_min: a particle squeezed by Z_max contacts, moving along
+//! mode is about λ_max = 2 Z_max k/ζ_min with k = max(k_n, k_t): a particle squeezed by Z_max contacts, moving along
 //! its most mobile direction (ζ_min = 3π η_f min(c_fa, c_fb)). Rotation has its own mode: a
 //! contact force with the largest possible lever arm a (a tangential spring at the tip has
 //! k_t a²; a normal force's arm is at most a − b) is bounded, deliberately on the safe side, by a
-//! torque stiffness k_n a² against the rotational drag 4π η_f a b c_Mr:
-//! λ_rot = 2 Z_max k_n α/(4π η_f c_Mr). Rates are in 1/time (units η_f/P, MODEL.md); the margin
+//! torque stiffness k a² against the rotational drag 4π η_f a b c_Mr:
+//! λ_rot = 2 Z_max k α/(4π η_f c_Mr). Rates are in 1/time (units η_f/P, MODEL.md); the margin
 //! 2/(λ_max δt) is dimensionless: above 1 the step is stable.
 
 use super::drag::ChwangWu;
@@ -31,9 +31,9 @@ pub const STABILITY_LIMIT: f64 = 2.0;
 pub struct Stability {
     /// 2/(λ_max δt): above 1 is stable.
     pub margin: f64,
-    /// Translational rate 2 Z_max k_n/ζ_min.
+    /// Translational rate 2 Z_max k/ζ_min, k = max(k_n, k_t) (1/time, time in η_f/P).
     pub translational_rate: f64,
-    /// Rotational rate 2 Z_max k_n α/(4π η_f c_Mr).
+    /// Rotational rate 2 Z_max k α/(4π η_f c_Mr) (1/time).
     pub rotational_rate: f64,
     /// The largest stable δt/t0 (margin exactly 1).
     pub max_dt_over_t0: f64,
@@ -43,10 +43,12 @@ pub struct Stability {
 pub fn stability(params: &ModelParams) -> Stability {
     let d = Derived::new(params);
     let drag: ChwangWu = d.drag;
-    let kn = d.normal_stiffness;
-    let translational_rate = 2.0 * MAX_CONTACTS * kn / drag.drag_min();
+    // The stiffer of the normal and tangential springs (k_t = k_n/2 by default; presets allow
+    // any ratio).
+    let k = d.normal_stiffness.max(d.tangential_stiffness);
+    let translational_rate = 2.0 * MAX_CONTACTS * k / drag.drag_min();
     let rotational_rate =
-        2.0 * MAX_CONTACTS * kn * params.aspect_ratio / (4.0 * PI * FLUID_VISCOSITY * drag.c_mr);
+        2.0 * MAX_CONTACTS * k * params.aspect_ratio / (4.0 * PI * FLUID_VISCOSITY * drag.c_mr);
     let rate = translational_rate.max(rotational_rate);
     let margin = STABILITY_LIMIT / (rate * d.dt);
     Stability {
@@ -60,6 +62,15 @@ pub fn stability(params: &ModelParams) -> Stability {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tangential_spring_stiffer_than_the_normal_one_sets_the_bound() {
+        let base = ModelParams::default();
+        let soft = stability(&ModelParams { tangential_ratio: 1.0, ..base.clone() });
+        let stiff = stability(&ModelParams { tangential_ratio: 2.0, ..base.clone() });
+        assert_eq!(soft.margin, stability(&base).margin, "k_t ≤ k_n: k_n sets it");
+        assert!((stiff.margin - 0.5 * soft.margin).abs() < 1e-12 * soft.margin);
+    }
 
     #[test]
     fn paper_settings_are_stable_with_margin() {
