@@ -52,6 +52,15 @@ const OBSERVABLES: [&str; 4] =
 /// Tolerances of the Pareto front.
 const TOLERANCES: [f64; 3] = [0.01, 0.02, 0.05];
 
+/// The largest |relative bias| of a row's observables; a NaN bias (an unmeasured observable)
+/// counts as infinitely bad, so that such a row never looks perfect on a Pareto front.
+fn worst_bias(r: &Row) -> f64 {
+    r.bias
+        .iter()
+        .map(|b| if b.relative.is_nan() { f64::INFINITY } else { b.relative.abs() })
+        .fold(0.0, f64::max)
+}
+
 /// A bias below this many standard errors is reported as within the noise.
 const NOISE_SIGMAS: f64 = 2.0;
 
@@ -572,13 +581,12 @@ fn summary_json(
     }
     // The non-dominated front in (wall time, largest |bias|).
     let mut front: Vec<&Row> = Vec::new();
-    let worst = |r: &Row| r.bias.iter().map(|b| b.relative.abs()).fold(0.0, f64::max);
     let mut sorted = with_stats.clone();
     sorted.sort_by(|a, b| a.wall_secs.total_cmp(&b.wall_secs));
     let mut best = f64::INFINITY;
     for r in sorted {
-        if worst(r) < best {
-            best = worst(r);
+        if worst_bias(r) < best {
+            best = worst_bias(r);
             front.push(r);
         }
     }
@@ -596,7 +604,7 @@ fn summary_json(
         "convergence_order": order,
         "convergence_order_by_stiffness": by_k,
         "pareto": pareto,
-        "pareto_front": front.iter().map(|r| { let mut v = row_json(r); v["max_abs_bias"] = json!(worst(r)); v }).collect::<Vec<_>>(),
+        "pareto_front": front.iter().map(|r| { let mut v = row_json(r); v["max_abs_bias"] = json!(worst_bias(r)); v }).collect::<Vec<_>>(),
         "rows": rows,
     })
 }
@@ -639,8 +647,8 @@ fn write_plots(out: &Path, rows: &[Row]) -> Result<()> {
         traj_dt.push(Series { label: label.clone(), x, y, colour, markers: true });
         let (x, y) = pts(&|r| {
             r.stats.as_ref()?;
-            let worst = r.bias.iter().map(|b| b.relative.abs()).fold(0.0, f64::max);
-            Some((r.wall_secs, worst.max(1e-5)))
+            let worst = worst_bias(r);
+            worst.is_finite().then_some((r.wall_secs, worst.max(1e-5)))
         });
         bias_time.push(Series { label, x, y, colour, markers: true });
     }
