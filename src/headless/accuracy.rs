@@ -340,14 +340,13 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
                 dt_of(n_ref)
             ),
         );
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
         let mut jobs: Vec<(Integrator, u64)> = vec![(Integrator::Heun, n_ref)];
         jobs.extend(grid.iter().copied());
-        let results: Vec<_> = pool.install(|| {
+        let results: Vec<_> = super::with_pool(Some(opts.threads), || {
             jobs.par_iter()
                 .map(|&(m, n)| trajectory(start, drive, m, dt_of(n), n, max_overlap))
                 .collect()
-        });
+        })?;
         let reference = match &results[0] {
             Ok((poses, _, _)) => poses.clone(),
             Err(e) => bail!("the reference trajectory at k_n/P = {k} failed: {e}"),
@@ -376,7 +375,7 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
             });
         }
     }
-    // Statistics: the reference first, then every affordable stable row, two at a time.
+    // Statistics: the reference first, then every affordable stable row, `threads` at a time.
     let stats_steps = |dt: f64, k: f64| {
         let t0 = starts.iter().find(|s| s.0 == k).map(|s| s.1.derived().contact_time);
         opts.stats_strain / mean_rate / (dt * t0.unwrap_or(f64::NAN))
@@ -400,8 +399,7 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
         }
     }
     say(opts.quiet, format!("statistics: {} runs of γ = {} each…", todo.len(), opts.stats_strain));
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads).build()?;
-    let done: Vec<(usize, Result<Stats>)> = pool.install(|| {
+    let done: Vec<(usize, Result<Stats>)> = super::with_pool(Some(opts.threads), || {
         todo.par_iter()
             .map(|&i| {
                 let r = &rows[i];
@@ -410,7 +408,7 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
                 (i, stats_run(preset, start, r.method, r.dt, r.stiffness, opts, &dir))
             })
             .collect()
-    });
+    })?;
     for (i, s) in done {
         match s {
             Ok(s) => {
