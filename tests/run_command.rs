@@ -304,7 +304,7 @@ fn a_tripped_guard_stops_the_run_keeps_its_files_and_saves_the_last_good_state()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    for needle in ["step 1", "particles", "overlap", "failed-state.bin", "run.max_overlap"] {
+    for needle in ["step 1 (", "particles", "overlap", "failed-state.bin", "run.max_overlap"] {
         assert!(stderr.contains(needle), "message lacks `{needle}`: {stderr}");
     }
     assert!(!stderr.contains("panicked"), "{stderr}");
@@ -378,4 +378,5 @@ fn an_unreadable_cache_entry_is_prepared_again() {
     assert!(rewritten.len() > 1000, "the entry was replaced ({} bytes)", rewritten.len());
     let (_, stderr) = run("third");
     assert!(!stderr.contains("preparing it again"), "the replaced entry is read: {stderr}");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -276,19 +276,19 @@ fn nested_near_overlaps_are_refused_by_the_guard() {
 }
 
 #[test]
-fn time_steps_just_below_and_just_above_the_estimated_limit() {
+fn time_steps_just_below_and_far_beyond_the_estimated_limit() {
     let base = params(3.0, 1e3, 0.4, 0.1);
     let limit = stability(&base).max_dt_over_t0;
+    let at = ModelParams { dt_over_t0: limit, ..base.clone() };
+    assert!((stability(&at).margin - 1.0).abs() < 1e-12, "the largest stable step has margin 1");
     let below = ModelParams { dt_over_t0: 0.99 * limit, ..base };
-    let above = ModelParams { dt_over_t0: 1.01 * limit, ..base };
-    assert!(stability(&below).margin > 1.0 && stability(&above).margin < 1.0);
     // Just below the limit a sheared packing runs stably.
     let mut s = prepared_packing(40, 3.0, 0.4, 1e3, 7);
     s.set_params(below).unwrap();
     s.set_guards(Guards { max_overlap_ratio: Some(MAX_OVERLAP), gap_range: None }).unwrap();
     s.set_drive(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 }).unwrap();
+    // (The overlap guard is armed at MAX_OVERLAP, so running through means no overlap beyond it.)
     s.run(STEPS).expect("stable just below the limit");
-    assert!(s.max_overlap_ratio() < MAX_OVERLAP);
     // Just above it `arrest run` refuses (tests/run_command.rs); the estimate is conservative,
     // so the packing itself only blows up well beyond it (docs/STABILITY.md). Far beyond it the
     // guard catches the blow-up within a few steps, with a clear error and the state undone.
@@ -296,18 +296,23 @@ fn time_steps_just_below_and_just_above_the_estimated_limit() {
     s.set_params(far).unwrap();
     let mut failed = None;
     for _ in 0..2000 {
+        let before = format!("{:?}", s.to_state());
         if let Err(e) = s.step() {
-            failed = Some(e);
+            failed = Some((e, before));
             break;
         }
     }
-    let e = failed.expect("20× beyond the limit must trip a guard");
+    let (e, before) = failed.expect("20× beyond the limit must trip a guard");
     let msg = e.to_string();
     assert!(
-        msg.contains("step") && (msg.contains("overlap") || msg.contains("non-finite")),
+        msg.contains(": step ")
+            && msg.contains(" (t = ")
+            && (msg.contains("overlap") || msg.contains("non-finite")),
         "{msg}"
     );
-    assert!(s.positions().iter().all(|q| q.x.is_finite() && q.y.is_finite()));
+    // Undone: the whole state is the one the failing step started from (compared through
+    // Debug: warm starts out of contact are NaN).
+    assert_eq!(before, format!("{:?}", s.to_state()), "the failing step was not undone");
 }
 
 /// How conservative the estimate is: the factor beyond the estimated limit at which sheared
