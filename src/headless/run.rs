@@ -631,7 +631,7 @@ pub fn resume(
         if progress.next_sample > start {
             let ts = summary::Table::read(&dir.join("timeseries.csv"))?;
             let col = |name: &str| ts.column(name);
-            let (time, strain, rate, sxy, phi, z, s2) = (
+            let (time, strain, rate, sxy, phi, z, s2, theta) = (
                 col("time"),
                 col("strain"),
                 col("shear_rate"),
@@ -639,6 +639,7 @@ pub fn resume(
                 col("packing_fraction"),
                 col("contact_number"),
                 col("nematic_order"),
+                col("mean_angle_deg"),
             );
             for k in start as usize..progress.next_sample as usize {
                 samples.push(CycleSample {
@@ -649,6 +650,7 @@ pub fn resume(
                     packing_fraction: phi[k],
                     contact_number: z[k],
                     nematic_order: s2[k],
+                    mean_angle_deg: theta[k],
                 });
             }
         }

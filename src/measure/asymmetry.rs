@@ -58,6 +58,7 @@ mod tests {
                     packing_fraction: 0.8,
                     contact_number: 4.0,
                     nematic_order: 0.3,
+                    mean_angle_deg: 0.0,
                 }
             })
             .collect();

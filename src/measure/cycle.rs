@@ -28,6 +28,8 @@ pub struct CycleSample {
     pub contact_number: f64,
     /// S2.
     pub nematic_order: f64,
+    /// θ_{e·ŷ}, degrees.
+    pub mean_angle_deg: f64,
 }
 
 impl CycleSample {
@@ -41,6 +43,7 @@ impl CycleSample {
             packing_fraction: s.packing_fraction,
             contact_number: s.contact_number,
             nematic_order: s.nematic_order,
+            mean_angle_deg: s.mean_angle_deg,
         }
     }
 }
@@ -68,6 +71,9 @@ pub struct CycleAverages {
     pub contact_number: f64,
     /// S2_|γ̇|.
     pub nematic_order: f64,
+    /// θ_{e·ŷ} of the cycle (degrees): the plain mean of its samples after the opening one
+    /// (the one it shares with the previous cycle), not rate-weighted.
+    pub mean_angle_deg: f64,
 }
 
 /// ∫ f dt by the trapezoid rule over the samples.
@@ -107,6 +113,8 @@ pub fn cycle_averages(
         packing_fraction: weighted(|s| s.packing_fraction),
         contact_number: weighted(|s| s.contact_number),
         nematic_order: weighted(|s| s.nematic_order),
+        mean_angle_deg: samples.iter().skip(1).map(|s| s.mean_angle_deg).sum::<f64>()
+            / samples.len().saturating_sub(1).max(1) as f64,
     }
 }
 
@@ -130,6 +138,7 @@ mod tests {
                     packing_fraction: 0.8 + 0.01 * w.cos().abs(),
                     contact_number: 4.0,
                     nematic_order: 0.3,
+                    mean_angle_deg: 10.0 + k as f64,
                 }
             })
             .collect()
@@ -150,5 +159,7 @@ mod tests {
         // Shear-rate weighting: ⟨0.8 + 0.01|cos|⟩ weighted by |cos| = 0.8 + 0.01·π/4.
         assert!((c.packing_fraction - (0.8 + 0.01 * PI / 4.0)).abs() < 1e-4);
         assert!((c.contact_number - 4.0).abs() < 1e-12);
+        // θ: the mean of samples 1..=60 of 10 + k, i.e. 10 + 30.5.
+        assert!((c.mean_angle_deg - 40.5).abs() < 1e-12, "{}", c.mean_angle_deg);
     }
 }

@@ -272,6 +272,7 @@ mod tests {
             packing_fraction: 0.0,
             contact_number: 0.0,
             nematic_order: 0.0,
+            mean_angle_deg: 0.0,
         }
     }
 

@@ -672,13 +672,8 @@ impl Worker {
                 let drive = system.drive().drive;
                 let amplitude = drive.parameters().0.unwrap_or(0.0);
                 let c = cycle_averages(samples, drive.shear_rate_amplitude(), amplitude);
-                // θ over the cycle's samples after its opening one: the newest n_c of the history
-                // (thinning keeps the newest half whole).
-                let n = samples.len() - 1;
-                let recent = &h.mean_angle_deg[h.mean_angle_deg.len().saturating_sub(n)..];
-                let theta = recent.iter().sum::<f64>() / recent.len().max(1) as f64;
                 h.cycle_nematic_order.push([s.accumulated_strain, c.nematic_order]);
-                h.cycle_mean_angle.push([s.accumulated_strain, theta]);
+                h.cycle_mean_angle.push([s.accumulated_strain, c.mean_angle_deg]);
                 #[cfg(feature = "rrd")]
                 if let Some((r, prefix)) = &self.rrd {
                     r.log_cycle(prefix, s.step, s.time, s.accumulated_strain, &c)?;
