@@ -219,7 +219,8 @@ fn run_writes_an_mp4_that_ffprobe_accepts_and_a_recording_the_rerun_sdk_reads() 
     }
     let stress = series["/series/stress_ratio"].as_array().unwrap();
     for (v, row) in stress.iter().zip(rows) {
-        assert_eq!(v[1].as_f64().unwrap(), -row[col("sigma_xy")]);
+        // The default reading: τ = −(σ_xy + σ_yx)/2.
+        assert_eq!(v[1].as_f64().unwrap(), -0.5 * (row[col("sigma_xy")] + row[col("sigma_yx")]));
     }
     let cycles = arrest::io::table::read_csv(&out.join("cycles.csv")).unwrap();
     let mu = series["/cycles/mu_abs"].as_array().unwrap();

@@ -1,6 +1,5 @@
 //! MODEL.md check 6 on prepared packings: σ_yy(bulk) ≈ P at rest and in steady shear, and in
-//! steady shear the bulk shear stress τ = −σ_xy equals the wall forces per length,
-//! τ ≈ −F_x(top wall)/L_x = F_x(bottom wall)/L_x.
+//! steady shear the momentum balance between the walls, the bulk stress and the fluid drag.
 
 mod common;
 use arrest::core::Drive;
@@ -46,6 +45,15 @@ fn force_across_line(s: &mut arrest::core::System, c: f64) -> (f64, f64) {
     (fx / lx, fy / lx)
 }
 
+/// Momentum balance in steady shear, to rounding and on average:
+/// - exactly, at every sample: the x-force the bottom wall takes from the particles equals the
+///   force across the mid line plus the fluid drag on the mobile particles between the wall and
+///   the line (overdamped: drag = −contact force on each particle). The drag is not negligible:
+///   the layers next to the walls lead the fluid, so the walls carry more shear stress than the
+///   bulk (docs/MODEL-NOTES.md, "Which shear stress");
+/// - on average: the virial −σ_xy of the window equals the mean force across lines through the
+///   window to a few per cent (the virial is the line average of the crossing forces);
+/// - σ_yy(bulk) ≈ P and the y-force across the mid line ≈ P.
 #[test]
 fn steady_shear_stress_balances_the_wall_forces() {
     // Soft and small so that it runs in seconds; sheared long enough that the dilation that
@@ -55,33 +63,60 @@ fn steady_shear_stress_balances_the_wall_forces() {
     while s.accumulated_strain() < 8.0 {
         s.step().unwrap();
     }
-    let (mut tau, mut syy, mut line_y, mut top, mut bottom, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut tau_xy, mut syy, mut line_y, mut lines_x, mut bottom, mut drag, mut n) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let every = (0.01 / (0.1 * s.derived().dt)).round() as u64;
     let mut k = 0u64;
     while s.accumulated_strain() < 20.0 {
         if k.is_multiple_of(every) {
             let w = Window::new(&s, 3.0);
             let m = sample(&mut s, &w, MeasureSet::ALL);
-            tau += m.stress.shear();
+            tau_xy += -m.stress.xy;
             syy += m.stress.yy;
             let h = s.wall_gap().unwrap();
-            line_y += force_across_line(&mut s, 0.5 * h).1;
-            let (b, t) = s.wall_forces();
-            top += -t.0 / s.lx();
-            bottom += b.0 / s.lx();
+            let (mid_x, mid_y) = force_across_line(&mut s, 0.5 * h);
+            line_y += mid_y;
+            // Mean x-force across 40 lines spread over the window.
+            let mut lx_sum = 0.0;
+            for q in 0..40 {
+                let c = w.y_lo + (q as f64 + 0.5) / 40.0 * (w.y_hi - w.y_lo);
+                lx_sum += force_across_line(&mut s, c).0;
+            }
+            lines_x += lx_sum / 40.0;
+            let (b, _) = s.wall_forces();
+            let lx = s.lx();
+            // Fluid drag on the mobile particles below the mid line = −their contact force.
+            let y: Vec<f64> = s.positions()[..s.n_mobile()].iter().map(|q| q.y).collect();
+            let f = s.contact_forces();
+            let drag_below: f64 =
+                y.iter().zip(&f).filter(|(y, _)| **y < 0.5 * h).map(|(_, f)| -f.x).sum::<f64>()
+                    / lx;
+            // The wall's force from the particles is minus the force the wall exerts on them.
+            let wall = b.0 / lx;
+            // Force on the particles below the line: −wall (from the wall) − mid_x (from above,
+            // mid_x being the force of the lower on the upper side); their drag balances it.
+            assert!(
+                (wall - (drag_below - mid_x)).abs() < 1e-9 * wall.abs().max(1.0),
+                "wall {wall} vs drag below {drag_below} − line {mid_x}"
+            );
+            bottom += wall;
+            drag += drag_below;
             n += 1.0;
         }
         s.step().unwrap();
         k += 1;
     }
-    let (tau, syy, line_y, top, bottom) = (tau / n, syy / n, line_y / n, top / n, bottom / n);
+    let (tau_xy, syy, line_y, lines_x, bottom, drag) =
+        (tau_xy / n, syy / n, line_y / n, lines_x / n, bottom / n, drag / n);
     assert!((syy - 1.0).abs() < 0.08, "virial σ_yy = {syy} (P = 1)");
     assert!((line_y - 1.0).abs() < 0.08, "force across the mid line = {line_y} (P = 1)");
-    assert!(tau > 0.3, "a sheared packing resists: τ = {tau}");
-    let wall = 0.5 * (top + bottom);
+    assert!(tau_xy > 0.3, "a sheared packing resists: τ = {tau_xy}");
     assert!(
-        (top - bottom).abs() < 0.25 * wall,
-        "wall forces per length: top {top}, bottom {bottom}"
+        (tau_xy + lines_x).abs() < 0.05 * tau_xy,
+        "virial −σ_xy = {tau_xy} vs mean force across lines {}",
+        -lines_x
     );
-    assert!((tau - wall).abs() < 0.25 * wall, "bulk τ = {tau} vs walls {wall}");
+    // The walls carry the bulk stress plus the drag of the layers between: both parts present.
+    assert!(bottom > tau_xy, "wall {bottom} ≤ bulk {tau_xy}");
+    assert!(drag.abs() > 0.02 * bottom.abs(), "drag below the mid line {drag} vs wall {bottom}");
 }

@@ -267,6 +267,9 @@ impl Runner {
             Cell::Float(s.stress.xy),
             Cell::Float(s.stress.yy),
             Cell::Float(s.wall_gap),
+            Cell::Float(s.stress.yx),
+            Cell::Float(s.wall_shear.0),
+            Cell::Float(s.wall_shear.1),
         ])?;
         for o in &mut self.observers {
             o.sample(&mut self.system, k, &s)?;
@@ -544,7 +547,7 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
     let plan = Plan::new(&req.preset);
     let mut runner = Runner {
         plan,
-        set: MeasureSet::ALL,
+        set: MeasureSet { shear_stress: preset.measure.shear_stress, ..MeasureSet::ALL },
         timeseries: CsvTable::create(&req.out.join("timeseries.csv"), TIMESERIES_HEADER)?,
         cycles: if oscillatory {
             Some(CsvTable::create(&req.out.join("cycles.csv"), CYCLES_HEADER)?)
@@ -658,7 +661,7 @@ pub fn resume(
     }
     let mut runner = Runner {
         plan,
-        set: MeasureSet::ALL,
+        set: MeasureSet { shear_stress: preset.measure.shear_stress, ..MeasureSet::ALL },
         timeseries,
         cycles,
         halfcycles,

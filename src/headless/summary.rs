@@ -34,6 +34,9 @@ pub const TIMESERIES_HEADER: &[&str] = &[
     "sigma_xy",
     "sigma_yy",
     "wall_gap",
+    "sigma_yx",
+    "wall_shear_bottom",
+    "wall_shear_top",
 ];
 
 /// Columns of `cycles.csv`.
@@ -187,7 +190,13 @@ pub fn analyse(dir: &Path, preset: &Preset) -> Result<(Value, Value)> {
             let keep: Vec<bool> = x.iter().map(|&g| g >= after).collect();
             let n = keep.iter().filter(|&&k| k).count();
             let rate = ts.column("shear_rate");
-            let tau: Vec<f64> = ts.column("sigma_xy").iter().map(|s| -s).collect();
+            let reading = preset.measure.shear_stress;
+            let tau: Vec<f64> = ts
+                .column("sigma_xy")
+                .iter()
+                .zip(ts.column("sigma_yx"))
+                .map(|(&xy, yx)| reading.of(xy, yx))
+                .collect();
             let j: Vec<f64> = rate
                 .iter()
                 .map(|g| g * crate::core::units::FLUID_VISCOSITY / crate::core::units::PRESSURE)
@@ -209,6 +218,10 @@ pub fn analyse(dir: &Path, preset: &Preset) -> Result<(Value, Value)> {
                 "mean_angle_deg",
                 "sigma_yy",
                 "wall_gap",
+                "sigma_xy",
+                "sigma_yx",
+                "wall_shear_bottom",
+                "wall_shear_top",
             ] {
                 put_estimate(&mut steady, key, &block_average(&select(&ts.column(key), &keep)));
             }

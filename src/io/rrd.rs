@@ -28,7 +28,7 @@ pub fn sample_series(s: &Sample) -> [(&'static str, f64); 10] {
         ("contact_number", s.contact_number),
         ("contact_number_nonrattler", s.contact_number_nonrattler),
         ("mean_angle_deg", s.mean_angle_deg),
-        ("stress_ratio", s.stress.shear() / crate::core::units::PRESSURE),
+        ("stress_ratio", s.shear_stress / crate::core::units::PRESSURE),
         ("sigma_yy", s.stress.yy),
         ("wall_gap", s.wall_gap),
         ("shear_rate", s.shear_rate),

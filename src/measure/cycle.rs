@@ -33,13 +33,13 @@ pub struct CycleSample {
 }
 
 impl CycleSample {
-    /// The part of an instantaneous sample that cycle averages use (τ = −σ_xy).
+    /// The part of an instantaneous sample that cycle averages use (τ in the sample's reading).
     pub fn of(s: &crate::measure::instant::Sample) -> CycleSample {
         CycleSample {
             time: s.time,
             strain: s.strain,
             shear_rate: s.shear_rate,
-            shear_stress: s.stress.shear(),
+            shear_stress: s.shear_stress,
             packing_fraction: s.packing_fraction,
             contact_number: s.contact_number,
             nematic_order: s.nematic_order,

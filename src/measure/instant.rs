@@ -56,6 +56,44 @@ impl Window {
     }
 }
 
+/// Which off-diagonal element of the contact stress is the paper's shear stress σ. The contact
+/// stress σ^{kl} = (1/A) Σ f^k r^l is not symmetric for ellipses: its antisymmetric part is the
+/// density of the contact torques, which balance the viscous torques of particles that turn
+/// slower than the fluid's vorticity, (σ_xy − σ_yx) = Σ τ_contact / A ≈ 1–3 J at J ≤ 0.1
+/// (docs/MODEL-NOTES.md, "Which shear stress").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ShearStress {
+    /// τ = −(σ_xy + σ_yx)/2, the symmetric (Cauchy) part: the default, the reading closest to
+    /// the paper's steady-shear μ (docs/MODEL-NOTES.md).
+    #[default]
+    Symmetric,
+    /// τ = −σ_xy = −Σ f_x r_y / A, the x-force across horizontal lines (MODEL.md's reading).
+    Xy,
+    /// τ = −σ_yx = −Σ f_y r_x / A (a virial stored as Σ r_x f_y, as LAMMPS does).
+    Yx,
+}
+
+impl ShearStress {
+    /// The name used in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            ShearStress::Symmetric => "symmetric",
+            ShearStress::Xy => "xy",
+            ShearStress::Yx => "yx",
+        }
+    }
+
+    /// τ from the two off-diagonal elements σ_xy and σ_yx.
+    pub fn of(self, xy: f64, yx: f64) -> f64 {
+        match self {
+            ShearStress::Symmetric => -0.5 * (xy + yx),
+            ShearStress::Xy => -xy,
+            ShearStress::Yx => -yx,
+        }
+    }
+}
+
 /// Which quantities to compute (a scene pays only for what it asks).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct MeasureSet {
@@ -67,6 +105,8 @@ pub struct MeasureSet {
     pub orientation: bool,
     /// σ (needs the contact forces).
     pub stress: bool,
+    /// Which element of σ is the shear stress τ.
+    pub shear_stress: ShearStress,
 }
 
 impl MeasureSet {
@@ -76,6 +116,7 @@ impl MeasureSet {
         contact_number: true,
         orientation: true,
         stress: true,
+        shear_stress: ShearStress::Symmetric,
     };
 }
 
@@ -98,9 +139,9 @@ impl Stress {
         0.5 * (self.xx + self.yy)
     }
 
-    /// The shear stress the paper calls σ: τ = −σ_xy (sign of γ̇ in steady shear).
-    pub fn shear(&self) -> f64 {
-        -self.xy
+    /// The shear stress the paper calls σ in the given reading (sign of γ̇ in steady shear).
+    pub fn shear(&self, reading: ShearStress) -> f64 {
+        reading.of(self.xy, self.yx)
     }
 }
 
@@ -129,8 +170,15 @@ pub struct Sample {
     pub mean_angle_deg: f64,
     /// Stress tensor.
     pub stress: Stress,
+    /// The shear stress τ in the reading the measurement set asked for.
+    pub shear_stress: f64,
     /// Wall gap h (NaN without walls).
     pub wall_gap: f64,
+    /// Shear stress the walls carry, in units of P: (F_x on the bottom wall, −F_x on the top
+    /// wall) / L_x. In steady state both equal the bulk τ only if no particle between the wall
+    /// and the window lags or leads the fluid (docs/MODEL-NOTES.md, "Which shear stress"). NaN
+    /// without walls or when the stress is not measured.
+    pub wall_shear: (f64, f64),
 }
 
 /// Indices of the mobile particles whose centres lie in the window.
@@ -255,6 +303,13 @@ pub fn sample(system: &mut System, window: &Window, set: MeasureSet) -> Sample {
     } else {
         Stress { xx: nan, xy: nan, yx: nan, yy: nan }
     };
+    let wall_shear = if set.stress && system.wall_gap().is_some() {
+        let lx = system.lx();
+        let ((bottom_x, _), (top_x, _)) = system.wall_forces();
+        (bottom_x / lx, -top_x / lx)
+    } else {
+        (nan, nan)
+    };
     Sample {
         step: system.steps(),
         time: system.time(),
@@ -267,6 +322,8 @@ pub fn sample(system: &mut System, window: &Window, set: MeasureSet) -> Sample {
         nematic_order: s2,
         mean_angle_deg: angle,
         stress: st,
+        shear_stress: st.shear(set.shear_stress),
         wall_gap: system.wall_gap().unwrap_or(nan),
+        wall_shear,
     }
 }

@@ -13,7 +13,8 @@
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
 //!                max_overlap (guard on δn/d), max_gap_ratio (guard on the wall gap)
-//! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after
+//! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after,
+//!                shear_stress ("symmetric" | "xy" | "yx")
 //! [output]       png, mp4, rrd, frame_every, frames_per_cycle, size, colour, forces, fps
 //! ```
 //!
@@ -236,6 +237,9 @@ pub struct MeasureSection {
     pub wall_exclusion: f64,
     /// Steady averages use the run after this accumulated strain (MODEL.md: 10).
     pub steady_after: f64,
+    /// Which element of the contact stress is the shear stress τ: "symmetric" (default),
+    /// "xy" (MODEL.md) or "yx" (docs/MODEL-NOTES.md, "Which shear stress").
+    pub shear_stress: crate::measure::instant::ShearStress,
 }
 
 impl Default for MeasureSection {
@@ -245,6 +249,7 @@ impl Default for MeasureSection {
             sample_every: 0.02,
             wall_exclusion: 5.0,
             steady_after: 10.0,
+            shear_stress: crate::measure::instant::ShearStress::Symmetric,
         }
     }
 }

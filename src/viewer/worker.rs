@@ -651,7 +651,7 @@ impl Worker {
             h.mean_angle_deg.push(s.mean_angle_deg);
             h.packing_fraction.push(s.packing_fraction);
             h.contact_number.push(s.contact_number);
-            h.stress_ratio.push(s.stress.shear() / crate::core::units::PRESSURE);
+            h.stress_ratio.push(s.shear_stress / crate::core::units::PRESSURE);
             if h.len() > HISTORY_CAP {
                 thin(h);
             }
