@@ -1,4 +1,4 @@
-//! MODEL.md check 4: the contact solver's overlap δn against a brute-force fine polygon, for
+//! docs/MODEL.md check 4: the contact solver's overlap δn against a brute-force fine polygon, for
 //! δn/d from 10⁻⁶ to 10⁻² (required relative error ≤ 10⁻³), over aspect ratios 1.5–10 and many
 //! relative orientations; and the disc limit.
 

@@ -1,4 +1,4 @@
-//! MODEL.md checks 1 and 2: a free ellipse in shear follows Jeffery's orbit, and a dragged
+//! docs/MODEL.md checks 1 and 2: a free ellipse in shear follows Jeffery's orbit, and a dragged
 //! ellipse moves with the Chwang–Wu mobilities.
 
 mod common;

@@ -1,4 +1,4 @@
-//! MODEL.md check 6 on prepared packings: σ_yy(bulk) ≈ P at rest and in steady shear, and in
+//! docs/MODEL.md check 6 on prepared packings: σ_yy(bulk) ≈ P at rest and in steady shear, and in
 //! steady shear the momentum balance between the walls, the bulk stress and the fluid drag.
 
 mod common;

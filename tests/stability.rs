@@ -51,7 +51,7 @@ fn run_case(label: &str, case: Case, steps: u64) -> f64 {
         PackingSpec { count: case.count, aspect_ratio: case.alpha, polydispersity: 0.5, seed: 7 };
     let (mut s, _) = preparation::prepare_random(&params, &spec, &schedule(), &mut |_| true)
         .unwrap_or_else(|e| panic!("{label}: preparation failed: {e}"));
-    // σ_yy ≈ P at the wall: the settled packing holds the top wall, Σ F_y = P L_x. MODEL.md's
+    // σ_yy ≈ P at the wall: the settled packing holds the top wall, Σ F_y = P L_x. docs/MODEL.md's
     // settling criterion is a rate per t0, and t0 ∝ 1/k_n: at k_n/P = 10⁶ it is met while the
     // wall still creeps, drag-limited, with the force off by up to ~20 %.
     let (_, top) = s.wall_forces();

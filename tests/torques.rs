@@ -1,4 +1,4 @@
-//! Torques of the contact law (MODEL.md, "Forces and torques"): angular-momentum balance of a
+//! Torques of the contact law (docs/MODEL.md, "Forces and torques"): angular-momentum balance of a
 //! pair, the sense of rotation of an off-centre push, and the normal force's lever arm, which is
 //! what turns frictionless ellipses.
 

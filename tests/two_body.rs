@@ -1,4 +1,4 @@
-//! MODEL.md checks 3, 4 (antisymmetry, periodic images) and 5: two ellipses pushed together,
+//! docs/MODEL.md checks 3, 4 (antisymmetry, periodic images) and 5: two ellipses pushed together,
 //! the contact solver's symmetries, and Coulomb friction.
 
 mod common;

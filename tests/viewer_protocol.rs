@@ -293,7 +293,7 @@ fn comparison_sides_differ_in_the_chosen_parameter_only() {
 
 /// A live γ0 change in the middle of a cycle keeps the schedule on the phase grid: every cycle
 /// that closes afterwards ends at ψ = 2πm, where the imposed strain γ = γ0 sin ψ is zero to
-/// within the half step (MODEL.md's ≥ 60 steps per period bounds it by γ0 sin(π/60)). A
+/// within the half step (docs/MODEL.md's ≥ 60 steps per period bounds it by γ0 sin(π/60)). A
 /// schedule restarted in time at the change would end its cycles at the change's phase.
 #[test]
 fn after_a_live_gamma0_change_cycles_still_close_at_zero_phase() {

@@ -69,7 +69,7 @@ pub struct RunArgs {
     pub force: bool,
 }
 
-/// Refuse a time step beyond the estimated stability limit (MODEL.md check 7) unless forced.
+/// Refuse a time step beyond the estimated stability limit (docs/MODEL.md check 7) unless forced.
 pub fn check_stability(preset: &Preset, force: bool) -> Result<()> {
     let s = stability(&preset.model_params());
     if s.margin >= 1.0 {

@@ -62,7 +62,7 @@ pub fn run(args: SnapshotArgs) -> Result<()> {
     let file = state_file::load(&args.state).map_err(|e| UsageError(format!("{e:#}")))?;
     let mut system = System::from_state(file.state).context("restoring the state")?;
     let label = args.label.clone().unwrap_or_else(|| args.state.display().to_string());
-    // MODEL.md's measurement window, the presets' default (a state file does not carry one).
+    // docs/MODEL.md's measurement window, the presets' default (a state file does not carry one).
     let wall_exclusion = crate::scene::preset::MeasureSection::default().wall_exclusion;
     let window = Window::new(&system, wall_exclusion);
     let s = sample(&mut system, &window, MeasureSet { stress: false, ..MeasureSet::ALL });

@@ -1,4 +1,4 @@
-//! The contact law (MODEL.md, "Forces and torques"), evaluated over the pair list: the narrow
+//! The contact law (docs/MODEL.md, "Forces and torques"), evaluated over the pair list: the narrow
 //! phase of the particle shape, then
 //!
 //! - the harmonic normal force f_n = k_n δn n on i (n from j to i), −f_n on j;

@@ -1,4 +1,4 @@
-//! Anisotropic Stokes drag and torque on an ellipse: the Chwang–Wu coefficients (MODEL.md,
+//! Anisotropic Stokes drag and torque on an ellipse: the Chwang–Wu coefficients (docs/MODEL.md,
 //! "Fluid and motion"), and the overdamped mobility that turns a contact force and torque into a
 //! velocity.
 //!
@@ -84,7 +84,7 @@ impl ChwangWu {
     }
 }
 
-/// Power series of d_a/e³ and d_b/e³ in e² (MODEL.md's denominators), from
+/// Power series of d_a/e³ and d_b/e³ in e² (docs/MODEL.md's denominators), from
 /// atanh(e) = Σ_{m≥0} e^{2m+1}/(2m+1) and L = 2 atanh(e):
 /// d_a/e³ = 2 Σ_{k≥1} e^{2k−2} · 4k/(4k²−1),  d_b/e³ = 2 Σ_{k≥1} e^{2k−2} · 4(k+1)/(4k²−1).
 fn series_denominators(e2: f64) -> (f64, f64) {
@@ -117,7 +117,7 @@ mod tests {
         assert!((c.c_fb - 0.575874).abs() < 1e-6, "{}", c.c_fb);
         assert!((c.c_mb - 4.213393).abs() < 1e-6, "{}", c.c_mb);
         assert!((c.c_mr - 2.340774).abs() < 1e-6, "{}", c.c_mr);
-        // t0 at k_n/P = 3e4 (MODEL.md).
+        // t0 at k_n/P = 3e4 (docs/MODEL.md).
         assert!((c.contact_time(3e4) - 8.4914e-5).abs() < 1e-9);
     }
 

@@ -1,4 +1,4 @@
-//! The shear drive (MODEL.md, "Walls and drive"): none (settling), steady shear at a viscous
+//! The shear drive (docs/MODEL.md, "Walls and drive"): none (settling), steady shear at a viscous
 //! number J, or oscillatory shear with strain amplitude γ0 at a target J'.
 //!
 //! - Steady: γ̇ = J P/η_f.

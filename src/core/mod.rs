@@ -1,6 +1,6 @@
 //! The simulation core: a 2D discrete-element model of frictional ellipses in a viscous fluid,
 //! overdamped, between two rough walls at imposed pressure, periodic in x, under steady or
-//! oscillatory shear (MODEL.md).
+//! oscillatory shear (docs/MODEL.md).
 //!
 //! Pure: no GUI, GPU, file-format or measurement code is imported here. Everything outside the
 //! core reads its state through [`System`]'s accessors and [`SystemState`].

@@ -1,4 +1,4 @@
-//! Overdamped motion of the mobile particles (MODEL.md, "Fluid and motion") and the integrator
+//! Overdamped motion of the mobile particles (docs/MODEL.md, "Fluid and motion") and the integrator
 //! updates (Heun's predictor and corrector, explicit Euler).
 //!
 //! Force balance gives the velocity directly:

@@ -1,4 +1,4 @@
-//! Model and numerical parameters of a simulation (MODEL.md, "Units and parameters"), validated,
+//! Model and numerical parameters of a simulation (docs/MODEL.md, "Units and parameters"), validated,
 //! and the quantities derived from them (k_n, k_t, t0, δt, the mobilities).
 
 use super::drag::ChwangWu;
@@ -35,7 +35,7 @@ impl Integrator {
     }
 }
 
-/// Largest aspect ratio the model accepts (MODEL.md: 1 ≤ α ≤ 10).
+/// Largest aspect ratio the model accepts (docs/MODEL.md: 1 ≤ α ≤ 10).
 pub const MAX_ASPECT_RATIO: f64 = 10.0;
 
 /// The parameters of the model that are fixed for a given system (the live ones, friction among

@@ -1,4 +1,4 @@
-//! Preparations (MODEL.md, "Preparations"): a random (non-directional) packing compressed under
+//! Preparations (docs/MODEL.md, "Preparations"): a random (non-directional) packing compressed under
 //! the imposed pressure, and a pre-sheared packing (random, then steady shear at a viscous number
 //! J, then shear stopped and settled).
 //!
@@ -20,7 +20,7 @@ use super::units::mean_major_semi_axis;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
-/// Packing fraction of the random start (MODEL.md: φ ≈ 0.3).
+/// Packing fraction of the random start (docs/MODEL.md: φ ≈ 0.3).
 pub const INITIAL_PACKING_FRACTION: f64 = 0.3;
 /// Target packing fraction used to size L_x so that the settled packing is roughly square.
 pub const SQUARE_PACKING_FRACTION: f64 = 0.8;
@@ -77,7 +77,7 @@ impl PackingSpec {
 #[serde(tag = "until", rename_all = "snake_case")]
 pub enum StopRule {
     /// When settled — |ẏ_w| t0/h and max |u| t0/d̄ below `tolerance` times the criteria of
-    /// MODEL.md (10⁻⁸ and 10⁻⁶), with t0 that of the *target* stiffness, so that every stage is
+    /// docs/MODEL.md (10⁻⁸ and 10⁻⁶), with t0 that of the *target* stiffness, so that every stage is
     /// held to the same physical rates — or after `max_time_t0` (in units of the stage's t0).
     Settled {
         /// Cap, in units of t0 at the stage's stiffness.

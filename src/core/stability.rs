@@ -1,4 +1,4 @@
-//! Stability of the explicit integrators (MODEL.md check 7).
+//! Stability of the explicit integrators (docs/MODEL.md check 7).
 //!
 //! Heun and explicit Euler applied to ζẋ = −kx are stable for λδt ≤ 2 with λ = k/ζ (both
 //! methods' stability regions cross the negative real axis at −2). In a packing the stiffest
@@ -7,7 +7,7 @@
 //! contact force with the largest possible lever arm a (a tangential spring at the tip has
 //! k_t a²; a normal force's arm is at most a − b) is bounded, deliberately on the safe side, by a
 //! torque stiffness k a² against the rotational drag 4π η_f a b c_Mr:
-//! λ_rot = 2 Z_max k α/(4π η_f c_Mr). Rates are in 1/time (units η_f/P, MODEL.md); the margin
+//! λ_rot = 2 Z_max k α/(4π η_f c_Mr). Rates are in 1/time (units η_f/P, docs/MODEL.md); the margin
 //! 2/(λ_max δt) is dimensionless: above 1 the step is stable.
 
 use super::drag::ChwangWu;

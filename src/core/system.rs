@@ -1,4 +1,4 @@
-//! The simulated system and its time step (MODEL.md, "Walls and drive", "Fluid and motion").
+//! The simulated system and its time step (docs/MODEL.md, "Walls and drive", "Fluid and motion").
 //!
 //! A [`System`] holds N mobile ellipses and, optionally, two rough walls made of rigid rows of
 //! wall ellipses: the bottom wall fixed at y = 0, the top wall at y = h overdamped under the

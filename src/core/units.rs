@@ -1,4 +1,4 @@
-//! Units of the model (MODEL.md, "Units and parameters").
+//! Units of the model (docs/MODEL.md, "Units and parameters").
 //!
 //! The fluid viscosity η_f and the imposed wall pressure P are both 1, so stresses are in units
 //! of P, rates in units of P/η_f and times in units of η_f/P. Lengths are in units of the mean

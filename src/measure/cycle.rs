@@ -1,4 +1,4 @@
-//! Per-oscillation averages (MODEL.md, "Measurements"; the paper's SI), from the samples of one
+//! Per-oscillation averages (docs/MODEL.md, "Measurements"; the paper's SI), from the samples of one
 //! period, integrated with the trapezoid rule over the actual sample times:
 //!
 //! - J' = η_f ∫(γ̇/P) γ̇ dt / ∫|γ̇| dt;

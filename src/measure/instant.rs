@@ -1,4 +1,4 @@
-//! Instantaneous measurements over the measurement window (MODEL.md, "Measurements"):
+//! Instantaneous measurements over the measurement window (docs/MODEL.md, "Measurements"):
 //!
 //! - packing fraction φ = Σ π a_i b_i / A over particles whose centre lies in the window, A its area;
 //! - contact number Z = mean number of contacts of the particles in the window (= 2N_c/N), and
@@ -68,7 +68,7 @@ pub enum ShearStress {
     /// the paper's steady-shear μ (docs/MODEL-NOTES.md).
     #[default]
     Symmetric,
-    /// τ = −σ_xy = −Σ f_x r_y / A, the x-force across horizontal lines (MODEL.md's reading).
+    /// τ = −σ_xy = −Σ f_x r_y / A, the x-force across horizontal lines (docs/MODEL.md's reading).
     Xy,
     /// τ = −σ_yx = −Σ f_y r_x / A (a virial stored as Σ r_x f_y, as LAMMPS does).
     Yx,

@@ -1,4 +1,4 @@
-//! The paper's measurements (MODEL.md, "Measurements"), reading the core's state. Nothing here
+//! The paper's measurements (docs/MODEL.md, "Measurements"), reading the core's state. Nothing here
 //! changes the simulation: a measured run and an unmeasured one are bit-identical.
 //!
 //! - [`instant`]: φ, Z (with and without rattlers), S2, θ_{e·ŷ}, the stress tensor, over the

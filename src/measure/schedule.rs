@@ -1,4 +1,4 @@
-//! When the measurements are taken (MODEL.md, "Measurements"), shared by `arrest run` and the
+//! When the measurements are taken (docs/MODEL.md, "Measurements"), shared by `arrest run` and the
 //! viewer so that both sample the same states:
 //!
 //! - oscillatory shear: `samples_per_cycle` samples per period, evenly spaced in the drive's

@@ -229,16 +229,16 @@ impl Default for RunSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MeasureSection {
-    /// Samples per oscillation period (oscillatory drives; MODEL.md: 60).
+    /// Samples per oscillation period (oscillatory drives; docs/MODEL.md: 60).
     pub samples_per_cycle: u32,
     /// Accumulated strain between samples (steady shear), or time between samples (no drive).
     pub sample_every: f64,
-    /// Width of the excluded layers at each wall, in d̄ (MODEL.md: 5).
+    /// Width of the excluded layers at each wall, in d̄ (docs/MODEL.md: 5).
     pub wall_exclusion: f64,
-    /// Steady averages use the run after this accumulated strain (MODEL.md: 10).
+    /// Steady averages use the run after this accumulated strain (docs/MODEL.md: 10).
     pub steady_after: f64,
     /// Which element of the contact stress is the shear stress τ: "symmetric" (default),
-    /// "xy" (MODEL.md) or "yx" (docs/MODEL-NOTES.md, "Which shear stress").
+    /// "xy" (docs/MODEL.md) or "yx" (docs/MODEL-NOTES.md, "Which shear stress").
     pub shear_stress: crate::measure::instant::ShearStress,
 }
 

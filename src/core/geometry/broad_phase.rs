@@ -1,6 +1,6 @@
 //! Broad phase: a cell list on bounding circles (radius a_i) builds a Verlet pair list with a
 //! skin, rebuilt only when some particle has moved more than half the skin since the last build
-//! (MODEL.md, "Broad phase").
+//! (docs/MODEL.md, "Broad phase").
 //!
 //! The domain is periodic in x with length L_x; each listed pair stores the x shift (0 or ±L_x)
 //! to add to x_j for the minimum image, valid until the next rebuild (positions are wrapped into

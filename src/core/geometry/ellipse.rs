@@ -4,7 +4,7 @@
 //! The shape matrix M = R(θ) diag(a², b²) R(θ)ᵀ describes the ellipse as {x : (x−r)ᵀ M⁻¹ (x−r) ≤ 1}.
 //! Its support function (the half-width of the ellipse's projection on a unit direction n) is
 //! h(n) = √(nᵀ M n) = √(a²(n·e)² + b²(n·e⊥)²), and the support point in direction n is
-//! r + M n / h(n) (MODEL.md, "Geometry").
+//! r + M n / h(n) (docs/MODEL.md, "Geometry").
 
 /// An ellipse with its shape matrix precomputed for contact queries.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""Steady-shear curves from `run_curves.sh` runs (docs/VALIDATION.md §2, issue 11).
+
+For each run directory: detect the steady state from timeseries.csv, average φ, Z, σ_yy and the
+shear-stress readings over it with block-averaging errors, write one row per run to a CSV, fit
+the paper's constitutive forms φ = φ_c − a_φ J^{1/n_φ}, Z = Z_c − a_Z J^{1/n_Z},
+μ = μ_c + a_μ J^{n_μ} (weighted least squares, parameter errors from the covariance) over the
+runs that reached a steady state, and draw data and fits against log J.
+
+Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
+(at least a quarter of the run) the means of φ and σ_yy/P in the first and second half agree
+within 2 standard errors (block-averaged) and σ_yy/P is within max(0.05, 2 SE) of 1. A run with
+no such s0 is "not steady" and is reported but not fitted.
+
+Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG   (needs numpy, scipy, matplotlib)
+"""
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def block_se(x):
+    """Standard error of the mean of correlated data (Flyvbjerg–Petersen: the largest estimate
+    over blockings with at least 8 blocks)."""
+    x = np.asarray(x, float)
+    best = x.std(ddof=1) / np.sqrt(len(x)) if len(x) > 1 else np.nan
+    while len(x) >= 16:
+        x = 0.5 * (x[: len(x) // 2 * 2 : 2] + x[1 : len(x) // 2 * 2 : 2])
+        best = max(best, x.std(ddof=1) / np.sqrt(len(x)))
+    return best
+
+
+def steady_start(strain, phi, syy):
+    end = strain[-1]
+    for s0 in np.arange(0.0, 0.75 * end + 1e-9, 0.02 * end):
+        keep = strain >= s0
+        n = keep.sum()
+        if n < 64:
+            break
+        half = n // 2
+        ok = True
+        for x in (phi[keep], syy[keep]):
+            a, b = x[:half], x[half:]
+            se = np.hypot(block_se(a), block_se(b))
+            if abs(a.mean() - b.mean()) > 2 * se:
+                ok = False
+        se_syy = block_se(syy[keep])
+        if ok and abs(syy[keep].mean() - 1.0) <= max(0.05, 2 * se_syy):
+            return s0
+    return None
+
+
+def analyse(run):
+    rows = list(csv.DictReader(open(run / "timeseries.csv")))
+    col = lambda k: np.array([float(r[k]) for r in rows])
+    strain = col("accumulated_strain")
+    phi, z, syy = col("packing_fraction"), col("contact_number"), col("sigma_yy")
+    sxy, syx = col("sigma_xy"), col("sigma_yx")
+    wb, wt = col("wall_shear_bottom"), col("wall_shear_top")
+    preset = (run / "preset.toml").read_text()
+    friction = float(preset.split("friction = ")[1].split()[0])
+    j = float(col("shear_rate")[0])
+    s0 = steady_start(strain, phi, syy)
+    steady = s0 is not None
+    keep = strain >= (s0 if steady else strain[-1] / 2)
+    out = {
+        "friction": friction,
+        "J": j,
+        "strain_run": round(strain[-1], 3),
+        "steady": steady,
+        "steady_from_strain": round(s0, 3) if steady else "",
+        "samples": int(keep.sum()),
+    }
+    quantities = {
+        "phi": phi,
+        "Z": z,
+        "Z_nonrattler": col("contact_number_nonrattler"),
+        "S2": col("nematic_order"),
+        "theta_deg": col("mean_angle_deg"),
+        "sigma_yy": syy,
+        "mu_xy": -sxy,
+        "mu_yx": -syx,
+        "mu_sym": -0.5 * (sxy + syx),
+        "mu_wall": 0.5 * (wb + wt),
+    }
+    for k, x in quantities.items():
+        out[k] = x[keep].mean()
+        out[k + "_err"] = block_se(x[keep])
+    return out
+
+
+def fit(rows, key, form):
+    from scipy.optimize import curve_fit
+
+    js = np.array([r["J"] for r in rows])
+    y = np.array([r[key] for r in rows])
+    e = np.array([max(r[key + "_err"], 1e-4) for r in rows])
+    if form == "minus":  # y = c − a J^{1/n}
+        f = lambda J, c, a, n: c - a * J ** (1.0 / n)
+        p0 = (y.max() + 0.02, (y.max() - y.min()) * 2, 2.0)
+    else:  # y = c + a J^{n}
+        f = lambda J, c, a, n: c + a * J**n
+        p0 = (y.min() * 0.8, (y.max() - y.min()) * 2, 0.5)
+    try:
+        p, cov = curve_fit(f, js, y, p0=p0, sigma=e, absolute_sigma=True, maxfev=20000)
+        err = np.sqrt(np.diag(cov))
+        chi2 = float((((f(js, *p) - y) / e) ** 2).sum() / max(len(js) - 3, 1))
+        return f, p, err, chi2
+    except Exception as exc:  # too few points or no convergence
+        print(f"fit of {key}: {exc}", file=sys.stderr)
+        return None
+
+
+def main():
+    runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
+    rows = [analyse(d) for d in sorted(runs_dir.iterdir()) if (d / "timeseries.csv").exists()]
+    rows.sort(key=lambda r: (r["friction"], r["J"]))
+    with open(out_csv, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.5g}" if isinstance(v, float) else v) for k, v in r.items()})
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("phi", "minus", "φ"), ("Z", "minus", "Z"), ("mu_sym", "plus", "μ (symmetric τ)"),
+              ("mu_xy", "plus", "μ (τ = −σ_xy)")]
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+    fits = {}
+    for ax, (key, form, label) in zip(axes, panels):
+        for mu, colour in ((0.4, "C3"), (0.0, "C0")):
+            sel = [r for r in rows if r["friction"] == mu]
+            st = [r for r in sel if r["steady"]]
+            ns = [r for r in sel if not r["steady"]]
+            ax.errorbar([r["J"] for r in st], [r[key] for r in st],
+                        [r[key + "_err"] for r in st], fmt="o", color=colour,
+                        label=f"μp = {mu} (steady)")
+            if ns:
+                ax.plot([r["J"] for r in ns], [r[key] for r in ns], "x", color=colour,
+                        label=f"μp = {mu} (not steady)")
+            if len(st) >= 4:
+                res = fit(st, key, form)
+                if res:
+                    f, p, err, chi2 = res
+                    fits[f"{key} mu_p={mu}"] = {
+                        "c": [p[0], err[0]], "a": [p[1], err[1]], "n": [p[2], err[2]],
+                        "chi2_per_dof": chi2, "points": len(st),
+                    }
+                    jj = np.logspace(np.log10(min(r["J"] for r in st)),
+                                     np.log10(max(r["J"] for r in st)), 100)
+                    ax.plot(jj, f(jj, *p), "-", color=colour, lw=1)
+        ax.set_xscale("log")
+        ax.set_xlabel("J")
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("steady shear, N = 300, k_n/P = 10³ (docs/validation/run_curves.sh)")
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    (out_csv.with_suffix(".fits.json")).write_text(json.dumps(fits, indent=1))
+    for r in rows:
+        print(r["friction"], r["J"], "steady" if r["steady"] else "NOT steady",
+              r["steady_from_strain"], f"phi {r['phi']:.4f}±{r['phi_err']:.4f}",
+              f"Z {r['Z']:.3f}", f"syy {r['sigma_yy']:.3f}", f"mu_xy {r['mu_xy']:.3f}",
+              f"mu_sym {r['mu_sym']:.3f}", f"mu_wall {r['mu_wall']:.3f}")
+    print(json.dumps(fits, indent=1))
+
+
+if __name__ == "__main__":
+    main()
