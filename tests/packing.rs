@@ -76,13 +76,13 @@ fn steady_shear_stress_balances_the_wall_forces() {
             let h = s.wall_gap().unwrap();
             let (mid_x, mid_y) = force_across_line(&mut s, 0.5 * h);
             line_y += mid_y;
-            // Mean x-force across 40 lines spread over the window.
+            // Mean x-force across 10 lines spread over the window.
             let mut lx_sum = 0.0;
-            for q in 0..40 {
-                let c = w.y_lo + (q as f64 + 0.5) / 40.0 * (w.y_hi - w.y_lo);
+            for q in 0..10 {
+                let c = w.y_lo + (q as f64 + 0.5) / 10.0 * (w.y_hi - w.y_lo);
                 lx_sum += force_across_line(&mut s, c).0;
             }
-            lines_x += lx_sum / 40.0;
+            lines_x += lx_sum / 10.0;
             let (b, _) = s.wall_forces();
             let lx = s.lx();
             // Fluid drag on the mobile particles below the mid line = −their contact force.

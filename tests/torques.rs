@@ -78,8 +78,8 @@ fn pair_torques_balance_the_moment_of_the_contact_force() {
 /// (c − r) × f exactly.
 #[test]
 fn an_off_centre_push_turns_a_frictionless_ellipse_the_right_way() {
-    let alpha = 3.0;
-    let a = 1.0;
+    let alpha: f64 = 3.0;
+    let a: f64 = 1.0;
     let b = a / alpha;
     // Ellipse along x at the origin (+ offset); a small disc above it at x = +0.5a.
     let x_off = 0.5 * a;

@@ -9,7 +9,8 @@ runs that reached a steady state, and draw data and fits against log J.
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
 (at least a quarter of the run) the means of φ and σ_yy/P in the first and second half agree
-within 2 standard errors (block-averaged) and σ_yy/P is within max(0.05, 2 SE) of 1. A run with
+within 2 standard errors (block-averaged) and σ_yy/P is within max(0.05, 2 SE) of 1 with
+SE ≤ 0.05. Only finished runs (with summary.json) are analysed. A run with
 no such s0 is "not steady" and is reported but not fitted.
 
 Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG   (needs numpy, scipy, matplotlib)
@@ -48,7 +49,7 @@ def steady_start(strain, phi, syy):
             if abs(a.mean() - b.mean()) > 2 * se:
                 ok = False
         se_syy = block_se(syy[keep])
-        if ok and abs(syy[keep].mean() - 1.0) <= max(0.05, 2 * se_syy):
+        if ok and se_syy <= 0.05 and abs(syy[keep].mean() - 1.0) <= max(0.05, 2 * se_syy):
             return s0
     return None
 
@@ -116,7 +117,7 @@ def fit(rows, key, form):
 
 def main():
     runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
-    rows = [analyse(d) for d in sorted(runs_dir.iterdir()) if (d / "timeseries.csv").exists()]
+    rows = [analyse(d) for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
     rows.sort(key=lambda r: (r["friction"], r["J"]))
     with open(out_csv, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))

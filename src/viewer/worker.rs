@@ -643,7 +643,9 @@ impl Worker {
             let k = sampler.next;
             sampler.next += 1;
             let window = Window::new(system, self.preset.measure.wall_exclusion);
-            let s = instant::sample(system, &window, MeasureSet::ALL);
+            let set =
+                MeasureSet { shear_stress: self.preset.measure.shear_stress, ..MeasureSet::ALL };
+            let s = instant::sample(system, &window, set);
             let h = Arc::make_mut(&mut self.history);
             h.accumulated_strain.push(s.accumulated_strain);
             h.strain.push(s.strain);
@@ -733,7 +735,12 @@ impl Worker {
             }
             let sample = self.last_sample.unwrap_or_else(|| {
                 let w = Window::new(system, self.preset.measure.wall_exclusion);
-                instant::sample(system, &w, MeasureSet::ALL)
+                let m = &self.preset.measure;
+                instant::sample(
+                    system,
+                    &w,
+                    MeasureSet { shear_stress: m.shear_stress, ..MeasureSet::ALL },
+                )
             });
             // The parameters as the system has them: a change shows once it has reached it.
             let info = frame_info(&self.preset, &self.label, system, &sample);
