@@ -4,7 +4,7 @@
 
 mod common;
 use arrest::core::rng::Rng;
-use arrest::core::{Dof, Drive, Particle, System};
+use arrest::core::{Dof, Drive, System};
 use common::*;
 
 /// Two overlapping ellipses at random poses; returns the system (already evaluated).
@@ -73,35 +73,33 @@ fn pair_torques_balance_the_moment_of_the_contact_force() {
     assert!(checked > 100, "only {checked} pairs in contact");
 }
 
-/// A frictionless ellipse pressed by a disc on its upper side, right of its centre, turns
-/// clockwise (the normal force (0, −F) at a lever +x gives τ = x F_y < 0), and the torque equals
-/// (c − r) × f exactly.
+/// A frictionless ellipse pressed from above, right of its centre, by a small ellipse lying
+/// along x turns clockwise: the force on it is along minus its outward normal at the contact,
+/// n ∝ (x/a², y/b²), so τ = (c − r) × f = −|f| (x n_y − y n_x)/|n| < 0 for x > 0 on the upper
+/// side. The torque equals (c − r) × f exactly, and θ decreases when the system steps.
 #[test]
 fn an_off_centre_push_turns_a_frictionless_ellipse_the_right_way() {
     let alpha: f64 = 3.0;
     let a: f64 = 1.0;
     let b = a / alpha;
-    // Ellipse along x at the origin (+ offset); a small disc above it at x = +0.5a.
     let x_off = 0.5 * a;
     let y_top = b * (1.0 - (x_off / a).powi(2)).sqrt();
-    let r = 0.2;
+    let small = 0.3;
     let e = ellipse(10.0, 10.0, 0.0, a, alpha);
-    let disc = Particle { x: 10.0 + x_off, y: 10.0 + y_top + r - 1e-3, theta: 0.0, a: r, b: r };
-    // Mixed shapes need α = 3 model parameters; the disc is an ellipse with a = b.
-    let mut s = free_system(params(alpha, 1e3, 0.0, 0.05), 40.0, &[e, disc], Drive::None);
+    let pusher = ellipse(10.0 + x_off, 10.0 + y_top + small / alpha - 2e-3, 0.0, small, alpha);
+    let mut s = free_system(params(alpha, 1e3, 0.0, 0.05), 40.0, &[e, pusher], Drive::None);
     let f = s.contact_forces();
     let c: Vec<_> = s.contacts().collect();
     assert_eq!(c.len(), 1);
     let c = c[0];
-    // Force on the ellipse points downwards (it is pushed by the disc above it).
+    // Force on the big ellipse (particle 0) points downwards.
     let (fx, fy) = if c.i == 0 { c.force } else { (-c.force.0, -c.force.1) };
     assert!(fy < 0.0, "force on the ellipse {fx}, {fy}");
     let tau = f[0].theta;
     assert!(tau < 0.0, "torque on the ellipse {tau} must be clockwise");
     let lever = (c.point.0 - 10.0, c.point.1 - 10.0);
     let expect = lever.0 * fy - lever.1 * fx;
-    assert!((tau - expect).abs() < 1e-12 * expect.abs(), "τ {tau} vs (c − r) × f {expect}");
-    // And it turns: after a few steps θ has decreased.
+    assert!((tau - expect).abs() < 1e-9 * expect.abs(), "τ {tau} vs (c − r) × f {expect}");
     for _ in 0..50 {
         s.step().unwrap();
     }

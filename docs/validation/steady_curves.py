@@ -9,8 +9,10 @@ runs that reached a steady state, and draw data and fits against log J.
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
 (at least a quarter of the run) the means of φ and σ_yy/P in the first and second half agree
-within 2 standard errors (block-averaged) and σ_yy/P is within max(0.05, 2 SE) of 1 with
-SE ≤ 0.05. Only finished runs (with summary.json) are analysed. A run with
+within 2 standard errors (block-averaged): no drift of φ or σ_yy beyond their errors, and the
+mean σ_yy/P within 0.1 of 1 (the window's virial σ_yy matches the force across lines to ≈ 8 %,
+tests/packing.rs; a column still dilating against the drag has σ_yy well above P). Only finished runs (with summary.json) are
+analysed. A run with
 no such s0 is "not steady" and is reported but not fitted.
 
 Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG   (needs numpy, scipy, matplotlib)
@@ -48,8 +50,9 @@ def steady_start(strain, phi, syy):
             se = np.hypot(block_se(a), block_se(b))
             if abs(a.mean() - b.mean()) > 2 * se:
                 ok = False
-        se_syy = block_se(syy[keep])
-        if ok and se_syy <= 0.05 and abs(syy[keep].mean() - 1.0) <= max(0.05, 2 * se_syy):
+        # A column still dilating against the drag has σ_yy above P (docs/MODEL-NOTES.md); the
+        # window's virial σ_yy matches the force across lines to ≈ 8 % (tests/packing.rs).
+        if ok and abs(syy[keep].mean() - 1.0) <= 0.1:
             return s0
     return None
 
