@@ -70,8 +70,8 @@ fn quick_run_writes_every_file_with_real_values() {
     assert_eq!(
         lines.next().unwrap(),
         "step,time,strain,accumulated_strain,shear_rate,packing_fraction,contact_number,\
-         contact_number_nonrattler,nematic_order,mean_angle_deg,sigma_xx,sigma_xy,sigma_yy,wall_gap,\
-         sigma_yx,wall_shear_bottom,wall_shear_top"
+         contact_number_nonrattler,nematic_order,mean_angle_deg,sigma_xx,sigma_xy,sigma_yy,\
+         wall_gap,sigma_yx,wall_shear_bottom,wall_shear_top"
     );
     // Two periods of 60 samples, sharing the boundary sample: 121 rows.
     assert_eq!(lines.count(), 121);

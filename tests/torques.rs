@@ -53,8 +53,6 @@ fn pair_torques_balance_the_moment_of_the_contact_force() {
         }
         let c = contacts[0];
         let f = s.contact_forces();
-        let q = s.positions();
-        let (ri, rj) = ((q[c.i].x, q[c.i].y), (q[c.j].x, q[c.j].y));
         // r_j − r_i through the image is c.r; the moment of f (on i) about r_j: (r_i − r_j) × f.
         let (rx, ry) = (-c.r.0, -c.r.1);
         let moment = rx * c.force.1 - ry * c.force.0;
@@ -67,7 +65,6 @@ fn pair_torques_balance_the_moment_of_the_contact_force() {
         // Newton's third law for the summed forces too.
         assert!((f[c.i].x + f[c.j].x).abs() < 1e-12 * scale);
         assert!((f[c.i].y + f[c.j].y).abs() < 1e-12 * scale);
-        let _ = (ri, rj);
         checked += 1;
     }
     assert!(checked > 100, "only {checked} pairs in contact");
@@ -106,11 +103,9 @@ fn an_off_centre_push_turns_a_frictionless_ellipse_the_right_way() {
     assert!(s.positions()[0].theta < -1e-6, "θ = {}", s.positions()[0].theta);
 }
 
-/// The torque of the normal force is what turns a frictionless ellipse: dropping it (taking the
-/// torque about the contact line through the centre instead) would leave this configuration's
-/// torque at zero. Here the normal force's lever arm is measured against its magnitude: the
-/// torque must be at least 0.1 a |f| for a contact off the ellipse's axes, which a law without the
-/// normal torque cannot give for a frictionless contact.
+/// The torque of the normal force is what turns a frictionless ellipse: on random frictionless
+/// contacts the force is along the normal (no tangential part), and yet many contacts carry a
+/// torque above 0.1 a_i |f|. A law that dropped the normal force's torque would give zero here.
 #[test]
 fn the_normal_force_has_a_lever_arm_on_an_ellipse() {
     let mut rng = Rng::new(5);

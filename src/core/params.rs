@@ -1,4 +1,4 @@
-//! Model and numerical parameters of a simulation (docs/MODEL.md, "Units and parameters"), validated,
+//! Model and numerical parameters (docs/MODEL.md, "Units and parameters"), validated,
 //! and the quantities derived from them (k_n, k_t, t0, δt, the mobilities).
 
 use super::drag::ChwangWu;

@@ -1,6 +1,6 @@
-//! Preparations (docs/MODEL.md, "Preparations"): a random (non-directional) packing compressed under
-//! the imposed pressure, and a pre-sheared packing (random, then steady shear at a viscous number
-//! J, then shear stopped and settled).
+//! Preparations (docs/MODEL.md, "Preparations"): a random (non-directional) packing compressed
+//! under the imposed pressure, and a pre-sheared packing (random, then steady shear at a viscous
+//! number J, then shear stopped and settled).
 //!
 //! Compressing a dilute start at k_n/P = 3×10⁴ takes ~10⁷ steps, so the default schedule
 //! compresses with soft contacts and ramps the stiffness geometrically to the target, settling at
@@ -77,7 +77,7 @@ impl PackingSpec {
 #[serde(tag = "until", rename_all = "snake_case")]
 pub enum StopRule {
     /// When settled — |ẏ_w| t0/h and max |u| t0/d̄ below `tolerance` times the criteria of
-    /// docs/MODEL.md (10⁻⁸ and 10⁻⁶), with t0 that of the *target* stiffness, so that every stage is
+    /// docs/MODEL.md (10⁻⁸, 10⁻⁶), with t0 that of the *target* stiffness, so that every stage is
     /// held to the same physical rates — or after `max_time_t0` (in units of the stage's t0).
     Settled {
         /// Cap, in units of t0 at the stage's stiffness.

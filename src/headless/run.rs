@@ -547,7 +547,7 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
     let plan = Plan::new(&req.preset);
     let mut runner = Runner {
         plan,
-        set: MeasureSet { shear_stress: preset.measure.shear_stress, ..MeasureSet::ALL },
+        set: preset.measure.measure_set(),
         timeseries: CsvTable::create(&req.out.join("timeseries.csv"), TIMESERIES_HEADER)?,
         cycles: if oscillatory {
             Some(CsvTable::create(&req.out.join("cycles.csv"), CYCLES_HEADER)?)
@@ -634,11 +634,12 @@ pub fn resume(
         if progress.next_sample > start {
             let ts = summary::Table::read(&dir.join("timeseries.csv"))?;
             let col = |name: &str| ts.column(name);
-            let (time, strain, rate, sxy, phi, z, s2, theta) = (
+            let (time, strain, rate, sxy, syx, phi, z, s2, theta) = (
                 col("time"),
                 col("strain"),
                 col("shear_rate"),
                 col("sigma_xy"),
+                col("sigma_yx"),
                 col("packing_fraction"),
                 col("contact_number"),
                 col("nematic_order"),
@@ -649,7 +650,8 @@ pub fn resume(
                     time: time[k],
                     strain: strain[k],
                     shear_rate: rate[k],
-                    shear_stress: -sxy[k],
+                    // The reading the run samples with (Sample::shear_stress).
+                    shear_stress: preset.measure.shear_stress.of(sxy[k], syx[k]),
                     packing_fraction: phi[k],
                     contact_number: z[k],
                     nematic_order: s2[k],
@@ -661,7 +663,7 @@ pub fn resume(
     }
     let mut runner = Runner {
         plan,
-        set: MeasureSet { shear_stress: preset.measure.shear_stress, ..MeasureSet::ALL },
+        set: preset.measure.measure_set(),
         timeseries,
         cycles,
         halfcycles,

@@ -1,5 +1,5 @@
-//! Per-oscillation averages (docs/MODEL.md, "Measurements"; the paper's SI), from the samples of one
-//! period, integrated with the trapezoid rule over the actual sample times:
+//! Per-oscillation averages (docs/MODEL.md, "Measurements"; the paper's SI), from the samples of
+//! one period, integrated with the trapezoid rule over the actual sample times:
 //!
 //! - J' = η_f ∫(γ̇/P) γ̇ dt / ∫|γ̇| dt;
 //! - μ' = ∫(σ/P) γ̇ dt / ∫|γ̇| dt (viscous), μ'' = ∫(σ/P) γ dt / ∫|γ| dt (elastic), |μ*| = √(μ'² + μ''²);

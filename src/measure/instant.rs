@@ -56,11 +56,12 @@ impl Window {
     }
 }
 
-/// Which off-diagonal element of the contact stress is the paper's shear stress σ. The contact
-/// stress σ^{kl} = (1/A) Σ f^k r^l is not symmetric for ellipses: its antisymmetric part is the
-/// density of the contact torques, which balance the viscous torques of particles that turn
-/// slower than the fluid's vorticity, (σ_xy − σ_yx) = Σ τ_contact / A ≈ 1–3 J at J ≤ 0.1
-/// (docs/MODEL-NOTES.md, "Which shear stress").
+/// Which off-diagonal element of the contact stress is the paper's shear stress σ (in units of
+/// P, positive with γ̇ in steady shear). The contact stress σ^{kl} = (1/A) Σ f^k r^l is not
+/// symmetric for ellipses: σ_xy − σ_yx = Σ τ_contact / A, the density of the contact torques,
+/// which balance the viscous torques of particles that turn slower than the fluid's vorticity
+/// (measured 1.6 J for μp = 0 and 2.6 J for μp = 0.4 at J = 0.1; docs/MODEL-NOTES.md, "Which
+/// shear stress").
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ShearStress {
@@ -70,7 +71,7 @@ pub enum ShearStress {
     Symmetric,
     /// τ = −σ_xy = −Σ f_x r_y / A, the x-force across horizontal lines (docs/MODEL.md's reading).
     Xy,
-    /// τ = −σ_yx = −Σ f_y r_x / A (a virial stored as Σ r_x f_y, as LAMMPS does).
+    /// τ = −σ_yx = −Σ f_y r_x / A (the other index order of the virial).
     Yx,
 }
 

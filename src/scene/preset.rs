@@ -242,6 +242,17 @@ pub struct MeasureSection {
     pub shear_stress: crate::measure::instant::ShearStress,
 }
 
+impl MeasureSection {
+    /// The measurements a run or the viewer takes: everything, with this section's reading of
+    /// the shear stress.
+    pub fn measure_set(&self) -> crate::measure::instant::MeasureSet {
+        crate::measure::instant::MeasureSet {
+            shear_stress: self.shear_stress,
+            ..crate::measure::instant::MeasureSet::ALL
+        }
+    }
+}
+
 impl Default for MeasureSection {
     fn default() -> Self {
         MeasureSection {

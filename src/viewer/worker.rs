@@ -18,7 +18,7 @@ use crate::headless::outputs::{fidelity_note, frame_info};
 use crate::headless::run::prepare;
 use crate::measure::cycle::{CycleSample, cycle_averages};
 use crate::measure::frame::{CaptureOptions, FrameSnapshot};
-use crate::measure::instant::{self, MeasureSet, Sample, Window};
+use crate::measure::instant::{self, Sample, Window};
 use crate::measure::relaxation::{Relaxation, fit_exponential};
 use crate::measure::schedule::{CycleBuffer, SampleSchedule};
 use crate::scene::Preset;
@@ -643,9 +643,7 @@ impl Worker {
             let k = sampler.next;
             sampler.next += 1;
             let window = Window::new(system, self.preset.measure.wall_exclusion);
-            let set =
-                MeasureSet { shear_stress: self.preset.measure.shear_stress, ..MeasureSet::ALL };
-            let s = instant::sample(system, &window, set);
+            let s = instant::sample(system, &window, self.preset.measure.measure_set());
             let h = Arc::make_mut(&mut self.history);
             h.accumulated_strain.push(s.accumulated_strain);
             h.strain.push(s.strain);
@@ -735,12 +733,7 @@ impl Worker {
             }
             let sample = self.last_sample.unwrap_or_else(|| {
                 let w = Window::new(system, self.preset.measure.wall_exclusion);
-                let m = &self.preset.measure;
-                instant::sample(
-                    system,
-                    &w,
-                    MeasureSet { shear_stress: m.shear_stress, ..MeasureSet::ALL },
-                )
+                instant::sample(system, &w, self.preset.measure.measure_set())
             });
             // The parameters as the system has them: a change shows once it has reached it.
             let info = frame_info(&self.preset, &self.label, system, &sample);

@@ -1,9 +1,9 @@
 //! Narrow phase: the exact normal overlap δn, normal n and contact point c of two ellipses (and
 //! of two discs, on their own fast path).
 //!
-//! Conventions (docs/MODEL.md, "Geometry"): r = r_j − r_i is the centre-to-centre vector through the
-//! periodic image; the contact normal n is a unit vector from j to i (the normal force on i is
-//! +k_n δn n); the contact point is returned relative to the centre of i (its lever arm).
+//! Conventions (docs/MODEL.md, "Geometry"): r = r_j − r_i is the centre-to-centre vector through
+//! the periodic image; the contact normal n is a unit vector from j to i (the normal force on i
+//! is +k_n δn n); the contact point is returned relative to the centre of i (its lever arm).
 //!
 //! Method, for ellipses:
 //! 1. A cheap separating-axis rejection on the centre line.
@@ -14,7 +14,7 @@
 //! 3. Exact refinement to the common normal: minimise over unit u (from i toward j)
 //!    f(u) = h_i(u) + h_j(u) − u·r, with h the support function. At the minimiser the support
 //!    points p_i = r_i + M_i u/h_i and p_j = r_j − M_j u/h_j have antiparallel normals ±u and
-//!    p_i − p_j ∥ u: the common-normal pair of docs/MODEL.md. Its depth δn = f(u) = (p_i − p_j)·u is
+//!    p_i − p_j ∥ u: docs/MODEL.md's common-normal pair. Its depth δn = f(u) = (p_i − p_j)·u is
 //!    the minimum translation distance, positive iff the ellipses overlap. This is a 1D Newton
 //!    iteration on the normal's angle — the same solution as Newton on the two boundary
 //!    parameters, with one unknown instead of two (see docs/MODEL-NOTES.md). Pairs already in
