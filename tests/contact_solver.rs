@@ -144,3 +144,60 @@ fn disc_limit_is_exact() {
         }
     }
 }
+
+/// The warm-started path, the one every persisting contact takes: carry the pair's warm start
+/// through a sequence of small rotations and translations (a sheared contact that slides round
+/// the tips and back) and compare each overlap with a cold solve and with the fine polygon.
+#[test]
+fn warm_started_contact_follows_the_polygon_over_a_sequence_of_small_moves() {
+    let vertices = 1 << 18;
+    let mut rng = Rng::new(77);
+    let mut worst: f64 = 0.0;
+    let mut warm_steps = 0;
+    for alpha in [1.5, 3.0, 10.0] {
+        let (ai, aj) = (rng.range(0.6, 1.2), rng.range(0.6, 1.2));
+        let (mut thi, mut thj) = (rng.range(0.0, TAU), rng.range(0.0, TAU));
+        let mut phi = rng.range(0.0, TAU);
+        let mut warm = PairWarmStart::COLD;
+        for step in 0..120 {
+            // Small moves: the pair's direction and both angles change by up to ~0.03 rad per
+            // step, and the depth sweeps 10⁻⁴ → 10⁻² → 10⁻⁴.
+            phi += 0.02 + 0.01 * rng.range(-1.0, 1.0);
+            thi += 0.03 * rng.range(-1.0, 1.0);
+            thj -= 0.01 + 0.02 * rng.range(-1.0, 1.0);
+            let depth = 10f64.powf(-4.0 + 2.0 * (1.0 - ((step as f64 - 60.0) / 60.0).abs()));
+            let ei = Ellipse::new(0.0, 0.0, ai, ai / alpha, thi);
+            let ej0 = Ellipse::new(0.0, 0.0, aj, aj / alpha, thj);
+            let dir = (phi.cos(), phi.sin());
+            let s = touching_distance(&ei, &ej0, dir) - depth;
+            let r = (s * dir.0, s * dir.1);
+            let ej = Ellipse { x: r.0, y: r.1, ..ej0 };
+            let took_warm = warm.in_contact();
+            let (next, g) = contact_ellipses(&ei, &ej, r.0, r.1, warm);
+            let g = g.unwrap_or_else(|| panic!("α = {alpha}, step {step}: contact lost"));
+            let (_, cold) = contact_ellipses(&ei, &ej, r.0, r.1, PairWarmStart::COLD);
+            let cold = cold.unwrap();
+            assert!(
+                (g.overlap - cold.overlap).abs() <= 1e-9 * cold.overlap
+                    && (g.nx - cold.nx).abs() < 1e-7
+                    && (g.ny - cold.ny).abs() < 1e-7,
+                "α = {alpha}, step {step}: warm {g:?} vs cold {cold:?}"
+            );
+            if step % 12 == 0 {
+                let reference = polygon_depth(&polygon(&ei, vertices), &polygon(&ej0, vertices), r);
+                let rel = (g.overlap - reference).abs() / reference;
+                assert!(
+                    rel <= 1e-3,
+                    "α = {alpha}, step {step}, δ ≈ {depth:.1e}: warm {} vs polygon {reference}",
+                    g.overlap
+                );
+                worst = worst.max(rel);
+            }
+            warm_steps += took_warm as usize;
+            warm = next;
+        }
+    }
+    // Every step but the first of each sequence took the warm path.
+    assert_eq!(warm_steps, 3 * 119);
+    eprintln!("worst relative error against the polygon: {worst:.2e}");
+}

@@ -216,3 +216,107 @@ fn frictionless_contacts_have_no_tangential_force() {
     assert!(ft.abs() < 1e-12);
     assert!(slip.abs() > 1e-3);
 }
+
+/// An ellipse lying flat (major axis along x) pressed by F_n onto a fixed flat wall ellipse and
+/// pushed along x by F_t, with an external torque that balances the friction torque when the
+/// contact sticks: the ellipse version of [`disc_on_wall`]. Returns (f_t, cap, slip, force).
+fn ellipse_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)) {
+    let (a, b) = (0.75, 0.25);
+    let lx = 10.0;
+    let mut p = params(3.0, 1e3, friction, 0.1);
+    p.wall_drag_scale = 1e15;
+    let one = |x: f64| WallRow { x: vec![x], a: vec![a], b: vec![b], theta: vec![0.0] };
+    let walls = WallsSpec { bottom: one(5.0), top: one(5.0), gap: 50.0 };
+    let flat = Particle { x: 5.0, y: 2.0 * b, theta: 0.0, a, b };
+    let mut s = System::new(p, lx, &[flat], Some(walls), Drive::None).unwrap();
+    let normal = 1.0;
+    let kn = s.derived().normal_stiffness;
+    let lever = b - 0.5 * normal / kn;
+    s.set_external_force(Some(vec![Dof { x: tangential, y: -normal, theta: lever * tangential }]))
+        .unwrap();
+    let relax = 1.0 / (kn * s.derived().mobility_minor);
+    while s.time() < 100.0 * relax {
+        s.step().unwrap();
+    }
+    let c: Vec<_> = s.contacts().collect();
+    assert_eq!(c.len(), 1);
+    let c = c[0];
+    let sign = if c.i == 0 { 1.0 } else { -1.0 };
+    let (fx, fy) = (sign * c.force.0, sign * c.force.1);
+    let (nx, ny) = (sign * c.normal.0, sign * c.normal.1);
+    let ft = -fx * ny + fy * nx;
+    let cap = friction * kn * c.overlap;
+    let v = s.velocities()[0];
+    let q = s.positions()[0];
+    let (px, py) = (c.point.0 - q.x, c.point.1 - q.y);
+    let (vx, vy) = (v.x - v.theta * py, v.y + v.theta * px);
+    (ft, cap, -vx * ny + vy * nx, (fx, fy))
+}
+
+#[test]
+fn friction_between_ellipses_sticks_below_the_cap_and_slides_at_it() {
+    let (ft, cap, slip, f) = ellipse_on_wall(0.4, 0.2);
+    assert!(ft.abs() < cap && ft.abs() > 0.19, "sticking: |f_t| = {} (cap {cap})", ft.abs());
+    assert!((f.0 + 0.2).abs() < 1e-3 && (f.1 - 1.0).abs() < 1e-6, "contact force {f:?}");
+    assert!(slip.abs() < 1e-6, "a sticking contact does not slip: v_t = {slip}");
+    let (ft, cap, slip, _) = ellipse_on_wall(0.4, 0.6);
+    assert!((ft.abs() - cap).abs() < 1e-12 * cap, "sliding: |f_t| = {} vs cap {cap}", ft.abs());
+    assert!((cap - 0.4).abs() < 0.03, "cap {cap}");
+    assert!(slip.abs() > 1e-3, "a sliding contact slips: v_t = {slip}");
+    let (ft, cap, _, _) = ellipse_on_wall(0.0, 0.2);
+    assert!(cap == 0.0 && ft.abs() < 1e-12);
+}
+
+/// The tangential spring is a scalar along t = n rotated by +90°, so it turns with the pair if
+/// its rate v_t vanishes for any rigid motion of the two bodies: a common translation plus a
+/// rotation ω about any point moves both material points at the contact alike. A relative
+/// slide gives v_t exactly. Dropping the ω × lever terms of v_t fails this.
+#[test]
+fn spring_rate_vanishes_for_rigid_motion_of_the_pair() {
+    use arrest::core::contact_law::{PairContact, slip_rate};
+    let mut rng = Rng::new(9);
+    for _ in 0..200 {
+        let ei = Ellipse::new(0.0, 0.0, 1.0, 1.0 / 3.0, rng.range(0.0, 6.3));
+        let phi = rng.range(0.0, 6.3);
+        let ej0 = Ellipse::new(0.0, 0.0, 0.8, 0.8 / 3.0, rng.range(0.0, 6.3));
+        // Overlapping placement along a random direction.
+        let mut dist = 2.0;
+        let g = loop {
+            let (rx, ry) = (dist * phi.cos(), dist * phi.sin());
+            let ej = Ellipse { x: rx, y: ry, ..ej0 };
+            if let (_, Some(g)) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD) {
+                if g.overlap > 1e-3 {
+                    break (g, rx, ry);
+                }
+            }
+            dist -= 0.01;
+        };
+        let (g, rx, ry) = g;
+        let c = PairContact {
+            rx,
+            ry,
+            overlap: g.overlap,
+            nx: g.nx,
+            ny: g.ny,
+            cx: g.cx,
+            cy: g.cy,
+            spring: 0.0,
+        };
+        // Rigid motion: velocity U + ω ẑ × (r − O) at the centres, spin ω.
+        let (ux, uy, w) = (rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-2.0, 2.0));
+        let (ox, oy) = (rng.range(-3.0, 3.0), rng.range(-3.0, 3.0));
+        let at = |x: f64, y: f64| Dof { x: ux - w * (y - oy), y: uy + w * (x - ox), theta: w };
+        let vt = slip_rate(&c, &at(0.0, 0.0), &at(rx, ry));
+        assert!(vt.abs() < 1e-12, "rigid motion gives v_t = {vt}");
+        // j slides by s along t = (−n_y, n_x) without spinning: v_t = s.
+        let slide = rng.range(-1.0, 1.0);
+        let vj = Dof { x: -slide * g.ny, y: slide * g.nx, theta: 0.0 };
+        let vi = Dof { x: 0.0, y: 0.0, theta: 0.0 };
+        assert!((slip_rate(&c, &vi, &vj) - slide).abs() < 1e-12);
+        // i spinning alone about its centre moves its contact point by ω ẑ × (c − r_i).
+        let vi = Dof { x: 0.0, y: 0.0, theta: w };
+        let (mx, my) = (-w * g.cy, w * g.cx);
+        let expect = -(mx * -g.ny + my * g.nx);
+        assert!((slip_rate(&c, &vi, &Dof { x: 0.0, y: 0.0, theta: 0.0 }) - expect).abs() < 1e-12);
+    }
+}
