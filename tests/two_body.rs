@@ -284,10 +284,10 @@ fn spring_rate_vanishes_for_rigid_motion_of_the_pair() {
         let g = loop {
             let (rx, ry) = (dist * phi.cos(), dist * phi.sin());
             let ej = Ellipse { x: rx, y: ry, ..ej0 };
-            if let (_, Some(g)) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD) {
-                if g.overlap > 1e-3 {
-                    break (g, rx, ry);
-                }
+            if let (_, Some(g)) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD)
+                && g.overlap > 1e-3
+            {
+                break (g, rx, ry);
             }
             dist -= 0.01;
         };
