@@ -58,3 +58,28 @@ fn accuracy_study_measures_the_orders_of_heun_and_euler() {
     assert_eq!((png.width(), png.height()), (1800, 600));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Frictional Heun converges at second order: a contact that forms inside a step starts its
+/// tangential spring at its estimated age (src/core/contact_law.rs). Starting it unstretched at
+/// the step boundary, as before, made this scene's fitted order 1.18 (with 1.85 now; measured
+/// 2026-12-16), and the full study of a frictional steady scene 1.09 against 2.12
+/// (docs/ACCURACY.md).
+#[test]
+fn frictional_heun_is_second_order() {
+    let dir = std::env::temp_dir().join(format!("arrest-test-{}-accuracy-mu", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_arrest"))
+        .args(["accuracy", "quick", "--set", "particles.friction=0.4", "--quiet"])
+        .args(["--stiffness", "1e3", "--dt-fractions", "0.05,0.1,0.2,0.4", "--methods", "heun"])
+        .args(["--trajectory-strain", "0.1", "--stats-strain", "0.05", "--stats-after", "0.01"])
+        .args(["--no-cache", "--threads", "1", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("arrest runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("accuracy.json")).unwrap()).unwrap();
+    let order = json["convergence_order"]["heun"].as_f64().expect("a fitted order");
+    assert!(order > 1.5, "frictional Heun order {order}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -97,7 +97,15 @@ fn quick_run_writes_every_file_with_real_values() {
     let phi = steady["packing_fraction"].as_f64().unwrap();
     assert!((0.6..0.95).contains(&phi), "φ = {phi}");
     for key in ["mean_angle_deg", "nematic_order", "packing_fraction", "contact_number"] {
-        assert!(summary["relaxation"][key]["resolved"].is_boolean(), "relaxation.{key}");
+        let r = &summary["relaxation"][key];
+        assert!(r["resolved"].is_boolean(), "relaxation.{key}");
+        let verdict = r["verdict"].as_str().unwrap_or_default();
+        assert!(
+            ["resolved", "faster_than_first_point", "slower_than_run", "no_relaxation"]
+                .contains(&verdict),
+            "relaxation.{key}.verdict = {verdict:?}"
+        );
+        assert_eq!(r["resolved"].as_bool(), Some(verdict == "resolved"));
     }
     let run = &summary["run"];
     assert!(run["steps"].as_u64().unwrap() > 1000);

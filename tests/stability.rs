@@ -1,5 +1,5 @@
 //! Issue 6's extreme-case matrix (docs/STABILITY.md): every case either runs stably — bounded
-//! overlaps (the step guard at δn/d = 0.05 never trips), finite measurements, the top wall
+//! overlaps (a step guard at δn/d = 0.05, stricter than the default, never trips), finite measurements, the top wall
 //! carrying P L_x after the preparation — or is refused with a clear error. Small N and short
 //! runs, so that all of it runs in CI.
 //!
@@ -15,7 +15,8 @@ use arrest::measure::instant::{MeasureSet, Window, sample};
 use common::*;
 use std::f64::consts::FRAC_PI_2;
 
-/// The run-time guard of `arrest run` (its default `run.max_overlap`).
+/// Stable cases keep every overlap below this δn/d: stricter than `arrest run`'s default guard
+/// min(0.5, 1000 P/k_n) at the matrix's stiffnesses up to 2×10⁴.
 const MAX_OVERLAP: f64 = 0.05;
 
 struct Case {
@@ -127,9 +128,10 @@ fn stiffness_from_soft_to_very_stiff() {
 }
 
 #[test]
-fn very_soft_contacts_trip_the_default_overlap_guard() {
-    // At k_n/P = 10² a settled packing's contacts overlap by several per cent, beyond the
-    // default guard: the first step is refused, naming the pair. With the guard raised it runs.
+fn very_soft_contacts_trip_a_fixed_guard_but_run_under_the_default_one() {
+    // At k_n/P = 10² a settled packing's contacts overlap by several per cent: a fixed guard at
+    // δn/d = 0.05 refuses the first step, naming the pair. `arrest run`'s default guard scales
+    // with the expected overlap P/k_n (capped at 0.5), and under it the scene runs.
     let params = params(3.0, 1e2, 0.4, 0.1);
     let spec = PackingSpec { count: 40, aspect_ratio: 3.0, polydispersity: 0.5, seed: 7 };
     let (mut s, _) = preparation::prepare_random(&params, &spec, &schedule(), &mut |_| true)
@@ -141,9 +143,15 @@ fn very_soft_contacts_trip_the_default_overlap_guard() {
         }
         other => panic!("expected the overlap guard, got {other:?}"),
     }
+    let run = arrest::scene::preset::RunSection::default();
+    assert_eq!(run.overlap_limit(1e2), 0.5);
+    assert_eq!(run.overlap_limit(1e3), 0.5);
+    assert_eq!(run.overlap_limit(1e4), 0.1);
+    assert!((run.overlap_limit(3e4) - 1.0 / 30.0).abs() < 1e-15);
+    let limit = run.overlap_limit(1e2);
     let w =
-        run_case("k_n/P = 1e2", Case { stiffness: 1e2, max_overlap: 0.2, ..Case::base() }, STEPS);
-    assert!(w > MAX_OVERLAP && w < 0.2, "{w}");
+        run_case("k_n/P = 1e2", Case { stiffness: 1e2, max_overlap: limit, ..Case::base() }, STEPS);
+    assert!(w > MAX_OVERLAP && w < limit, "{w}");
 }
 
 #[test]

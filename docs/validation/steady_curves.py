@@ -5,7 +5,8 @@ For each run directory: detect the steady state from timeseries.csv, average φ,
 shear-stress readings over it with block-averaging errors, write one row per run to a CSV, fit
 the paper's constitutive forms φ = φ_c − a_φ J^{1/n_φ}, Z = Z_c − a_Z J^{1/n_Z},
 μ = μ_c + a_μ J^{n_μ} (weighted least squares, parameter errors from the covariance) over the
-runs that reached a steady state, and draw data and fits against log J.
+runs that reached a steady state at N = 300, and draw data and fits against log J (N = 100 runs
+are drawn, not fitted: they show the N-dependence).
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
 (at least a quarter of the run) the means of φ and σ_yy/P in the first and second half agree
@@ -66,13 +67,18 @@ def analyse(run):
     wb, wt = col("wall_shear_bottom"), col("wall_shear_top")
     preset = (run / "preset.toml").read_text()
     friction = float(preset.split("friction = ")[1].split()[0])
+    count = int(preset.split("count = ")[1].split()[0])
+    start = "continued" if 'kind = "load"' in preset else "random"
     j = float(col("shear_rate")[0])
     s0 = steady_start(strain, phi, syy)
     steady = s0 is not None
     keep = strain >= (s0 if steady else strain[-1] / 2)
     out = {
+        "run": run.name,
         "friction": friction,
         "J": j,
+        "N": count,
+        "start": start,
         "strain_run": round(strain[-1], 3),
         "steady": steady,
         "steady_from_strain": round(s0, 3) if steady else "",
@@ -121,7 +127,7 @@ def fit(rows, key, form):
 def main():
     runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
     rows = [analyse(d) for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
-    rows.sort(key=lambda r: (r["friction"], r["J"]))
+    rows.sort(key=lambda r: (r["friction"], r["N"], r["J"], r["start"]))
     with open(out_csv, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
         w.writeheader()
@@ -138,7 +144,11 @@ def main():
     fits = {}
     for ax, (key, form, label) in zip(axes, panels):
         for mu, colour in ((0.4, "C3"), (0.0, "C0")):
-            sel = [r for r in rows if r["friction"] == mu]
+            small = [r for r in rows if r["friction"] == mu and r["N"] != 300 and r["steady"]]
+            if small:
+                ax.plot([r["J"] for r in small], [r[key] for r in small], "s", mfc="none",
+                        color=colour, label=f"μp = {mu}, N = 100 (not fitted)")
+            sel = [r for r in rows if r["friction"] == mu and r["N"] == 300]
             st = [r for r in sel if r["steady"]]
             ns = [r for r in sel if not r["steady"]]
             ax.errorbar([r["J"] for r in st], [r[key] for r in st],
@@ -167,7 +177,7 @@ def main():
     fig.savefig(out_png, dpi=110)
     (out_csv.with_suffix(".fits.json")).write_text(json.dumps(fits, indent=1))
     for r in rows:
-        print(r["friction"], r["J"], "steady" if r["steady"] else "NOT steady",
+        print(r["run"], r["friction"], r["J"], "steady" if r["steady"] else "NOT steady",
               r["steady_from_strain"], f"phi {r['phi']:.4f}±{r['phi_err']:.4f}",
               f"Z {r['Z']:.3f}", f"syy {r['sigma_yy']:.3f}", f"mu_xy {r['mu_xy']:.3f}",
               f"mu_sym {r['mu_sym']:.3f}", f"mu_wall {r['mu_wall']:.3f}")

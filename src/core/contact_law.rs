@@ -8,6 +8,12 @@
 //! - torques (c − r_i) × f on i and (c − r_j) × (−f) on j: the normal force has a lever arm on
 //!   an ellipse, which is what turns frictionless ellipses.
 //!
+//! A contact that forms inside a step starts its spring at the estimated moment of touching, not
+//! at the step boundary: ξ = τ v_t with τ = δn/δ̇n (capped at δt) the time since the overlap
+//! began. Starting it unstretched at the end of the step (the contact's actual age being anywhere
+//! in [0, δt]) leaves an O(δt v_t) error in a state variable at every contact formation, which
+//! made frictional Heun first order (docs/ACCURACY.md).
+//!
 //! A pass is a pure function of the configuration, the warm starts and the springs it is given;
 //! results go to per-pair stage buffers. The frictionless law is a separate instantiation that
 //! has no spring state at all.
@@ -167,6 +173,27 @@ pub fn slip_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
     (vjx - vix) * -c.ny + (vjy - viy) * c.nx
 }
 
+/// Rate of change of the overlap, δ̇n = (v_j − v_i)·n at the contact point (n from j to i):
+/// positive while the bodies approach. Exact to O(δn) for ellipses (the support points, not the
+/// midpoint, carry the rotational part).
+#[inline]
+pub fn approach_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
+    let (ljx, ljy) = (c.cx - c.rx, c.cy - c.ry);
+    let vix = vi.x - vi.theta * c.cy;
+    let viy = vi.y + vi.theta * c.cx;
+    let vjx = vj.x - vj.theta * ljy;
+    let vjy = vj.y + vj.theta * ljx;
+    (vjx - vix) * c.nx + (vjy - viy) * c.ny
+}
+
+/// Age τ of a contact first seen at the end of a step of length δt: δn/δ̇n, at most δt. A pair
+/// whose overlap is not growing at the end of the step touched at an unknown moment; the middle
+/// of the step is the unbiased guess.
+#[inline]
+pub fn contact_age(overlap: f64, approach_rate: f64, dt: f64) -> f64 {
+    if approach_rate > 0.0 { (overlap / approach_rate).min(dt) } else { 0.5 * dt }
+}
+
 impl PairPass<'_> {
     /// Evaluate all pairs into `out`, choosing the shape and the friction law.
     pub fn run(&self, discs: bool, out: &mut StageBuffers) -> PassReport {
@@ -247,8 +274,11 @@ impl PairPass<'_> {
                             let c0 = &stage0.contact[k];
                             c0.spring + dt * slip_rate(c0, &velocity[i], &velocity[j])
                         } else {
-                            // A contact new at this stage starts unstretched.
-                            0.0
+                            // New at this stage: stretched since it began, at the first stage's
+                            // velocities.
+                            let (vi, vj) = (&velocity[i], &velocity[j]);
+                            contact_age(c.overlap, approach_rate(&c, vi, vj), *dt)
+                                * slip_rate(&c, vi, vj)
                         }
                     }
                 };
@@ -277,8 +307,9 @@ impl PairPass<'_> {
 }
 
 /// End-of-step springs: ξ_{n+1} = ξ0 + δt (v_t0 + v_t1)/2 (Heun, `stage1` given) or ξ0 + δt v_t0
-/// (Euler), where ξ0 is the capped spring of the first stage and v_t is zero at a stage where the
-/// pair is not in contact. A pair in contact at neither stage ends with ξ = 0: the spring is
+/// (Euler), where ξ0 is the capped spring of the first stage. A pair that touches only at the
+/// second stage gets ξ = τ v_t1 with τ its estimated age ([`contact_age`]), so that the spring
+/// is second order in δt. A pair in contact at neither stage ends with ξ = 0: the spring is
 /// deleted when the contact has opened.
 pub fn commit_springs(
     springs: &mut [f64],
@@ -301,14 +332,16 @@ pub fn commit_springs(
             };
             *xi = match stage1 {
                 None => xi0 + dt * vt0,
-                Some((s1, v1)) => {
-                    let vt1 = if s1.warm[k].in_contact() {
-                        slip_rate(&s1.contact[k], &v1[i], &v1[j])
+                Some((s1, v1)) if s1.warm[k].in_contact() => {
+                    let c1 = &s1.contact[k];
+                    let vt1 = slip_rate(c1, &v1[i], &v1[j]);
+                    if stage0.warm[k].in_contact() {
+                        xi0 + 0.5 * dt * (vt0 + vt1)
                     } else {
-                        0.0
-                    };
-                    xi0 + 0.5 * dt * (vt0 + vt1)
+                        contact_age(c1.overlap, approach_rate(c1, &v1[i], &v1[j]), dt) * vt1
+                    }
                 }
+                Some(_) => xi0 + 0.5 * dt * vt0,
             };
         }
     });

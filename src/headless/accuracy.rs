@@ -297,7 +297,6 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
     ks.sort_by(|a, b| b.total_cmp(a));
     ks.dedup();
     let k_ref = ks[0];
-    let max_overlap = preset.run.max_overlap;
     let mut rows: Vec<Row> = Vec::new();
     let mut starts = Vec::new();
     for &k in &ks {
@@ -344,7 +343,9 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
         jobs.extend(grid.iter().copied());
         let results: Vec<_> = super::with_pool(Some(opts.threads), || {
             jobs.par_iter()
-                .map(|&(m, n)| trajectory(start, drive, m, dt_of(n), n, max_overlap))
+                .map(|&(m, n)| {
+                    trajectory(start, drive, m, dt_of(n), n, preset.run.overlap_limit(k))
+                })
                 .collect()
         })?;
         let reference = match &results[0] {

@@ -72,6 +72,9 @@ struct RunProgress {
     /// Wall gap at the start of the run (the runaway guard's reference).
     #[serde(default)]
     initial_gap: Option<f64>,
+    /// Largest δn/(b_i + b_j) seen at any step of the run (how close it came to the guard).
+    #[serde(default)]
+    max_overlap_seen: f64,
 }
 
 /// The sampling plan of a preset: its schedule (shared with the viewer) and where it ends.
@@ -362,6 +365,8 @@ impl Runner {
                 return Err(self.fail(e.into()));
             }
             self.progress.run_steps += 1;
+            self.progress.max_overlap_seen =
+                self.progress.max_overlap_seen.max(self.system.max_overlap_ratio());
             if last_checkpoint.elapsed() >= every {
                 self.checkpoint()?;
                 last_checkpoint = Instant::now();
@@ -392,7 +397,8 @@ impl Runner {
         let r = &self.preset.run;
         let gap_range =
             self.progress.initial_gap.map(|h0| (h0 / r.max_gap_ratio, h0 * r.max_gap_ratio));
-        self.system.set_guards(Guards { max_overlap_ratio: Some(r.max_overlap), gap_range })?;
+        let limit = r.overlap_limit(self.preset.contact.stiffness);
+        self.system.set_guards(Guards { max_overlap_ratio: Some(limit), gap_range })?;
         Ok(())
     }
 
@@ -437,10 +443,12 @@ impl Runner {
         }
         let r = &self.preset.run;
         message.push_str(&format!(
-            ".\nGuards: run.max_overlap = {}, run.max_gap_ratio = {}. A smaller integrator.dt, a \
+            ".\nGuards: run.max_overlap = {}{}, run.max_gap_ratio = {}. A smaller integrator.dt, a \
              stiffer contact.stiffness or a gentler drive usually helps; a very soft scene may \
              need a larger run.max_overlap.",
-            r.max_overlap, r.max_gap_ratio
+            r.overlap_limit(self.preset.contact.stiffness),
+            if r.max_overlap.is_none() { " (default: min(0.5, 1000 P/k_n))" } else { "" },
+            r.max_gap_ratio
         ));
         for n in notes {
             message.push_str(&format!("\nalso: {n}"));
@@ -474,6 +482,8 @@ impl Runner {
                 "wall_secs": stats.wall_secs,
                 "particle_steps_per_sec": finite(n * stats.steps as f64 / stats.wall_secs),
                 "threads": stats.threads,
+                "max_overlap_seen": self.progress.max_overlap_seen,
+                "overlap_limit": self.preset.run.overlap_limit(self.preset.contact.stiffness),
                 "stability_margin": margin.margin,
                 "max_stable_dt": margin.max_dt_over_t0,
             },
@@ -570,6 +580,7 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
             csv_bytes: [0; 3],
             run_steps: 0,
             initial_gap: None,
+            max_overlap_seen: 0.0,
         },
         cycle_buffer: plan.schedule.samples_per_cycle().map(CycleBuffer::new),
         observers,

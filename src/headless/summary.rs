@@ -11,7 +11,7 @@
 //! - No drive: averages over the samples at t ≥ `steady_after` (a time), no relaxation fits.
 
 use crate::io::table::read_csv;
-use crate::measure::relaxation::{Relaxation, fit_exponential};
+use crate::measure::relaxation::{Relaxation, Verdict, fit_relaxation};
 use crate::measure::stats::{Estimate, block_average};
 use crate::scene::preset::{DriveKind, Preset};
 use anyhow::{Context, Result};
@@ -107,9 +107,10 @@ pub fn finite(v: f64) -> Value {
 }
 
 fn relaxation_json(r: &Relaxation) -> Value {
-    if r.resolved {
-        json!({
+    match r.verdict {
+        Verdict::Resolved => json!({
             "resolved": true,
+            "verdict": r.verdict,
             "kappa_inv": r.kappa_inv,
             "kappa_inv_stderr": finite(r.kappa_inv_stderr),
             "a0": r.a0,
@@ -117,9 +118,27 @@ fn relaxation_json(r: &Relaxation) -> Value {
             "a0_stderr": finite(r.a0_stderr),
             "a_inf_stderr": finite(r.a_inf_stderr),
             "points": r.points,
-        })
-    } else {
-        json!({ "resolved": false, "points": r.points, "note": "no relaxation detected" })
+        }),
+        Verdict::FasterThanFirstPoint => json!({
+            "resolved": false,
+            "verdict": r.verdict,
+            "points": r.points,
+            "kappa_inv_below": r.strain_range[0],
+            "note": "relaxed before the first point: the start value lies off a flat series",
+        }),
+        Verdict::SlowerThanRun => json!({
+            "resolved": false,
+            "verdict": r.verdict,
+            "points": r.points,
+            "kappa_inv_above": 0.5 * (r.strain_range[1] - r.strain_range[0]),
+            "note": "still changing at the end of the run: longer than the run",
+        }),
+        Verdict::NoRelaxation => json!({
+            "resolved": false,
+            "verdict": r.verdict,
+            "points": r.points,
+            "note": "no relaxation detected",
+        }),
     }
 }
 
@@ -172,13 +191,17 @@ pub fn analyse(dir: &Path, preset: &Preset) -> Result<(Value, Value)> {
             put_estimate(&mut steady, "mean_angle_deg", &block_average(&angles));
             steady.insert("samples".into(), json!(n));
             steady.insert("unit".into(), json!("cycles"));
+            // The value at the start (the first sample, γ_acc = 0) tells a relaxation within
+            // the first cycle from none.
+            let start_strain = ts.column("accumulated_strain").first().copied();
             for (key, values) in [
                 ("mean_angle_deg", per_cycle.clone()),
                 ("nematic_order", cycles.column("nematic_order")),
                 ("packing_fraction", cycles.column("packing_fraction")),
                 ("contact_number", cycles.column("contact_number")),
             ] {
-                relax.insert(key.into(), relaxation_json(&fit_exponential(&acc, &values)));
+                let initial = start_strain.zip(ts.column(key).first().copied());
+                relax.insert(key.into(), relaxation_json(&fit_relaxation(&acc, &values, initial)));
             }
         }
         DriveKind::Steady | DriveKind::None => {
@@ -230,8 +253,8 @@ pub fn analyse(dir: &Path, preset: &Preset) -> Result<(Value, Value)> {
             if preset.drive.kind == DriveKind::Steady {
                 for key in ["mean_angle_deg", "nematic_order", "packing_fraction", "contact_number"]
                 {
-                    relax
-                        .insert(key.into(), relaxation_json(&fit_exponential(&x, &ts.column(key))));
+                    let fit = fit_relaxation(&x, &ts.column(key), None);
+                    relax.insert(key.into(), relaxation_json(&fit));
                 }
             }
         }

@@ -5,8 +5,17 @@
 //!
 //! A relaxation counts as resolved only if the fit converged, the relaxation strain κ⁻¹ lies
 //! inside the data (between the sample spacing and the strain range), its relative error is below
-//! [`MAX_RELATIVE_ERROR`], and the amplitude |A0 − A∞| exceeds twice its own error. Otherwise the
-//! result says "not resolved" (no relaxation detected).
+//! [`MAX_RELATIVE_ERROR`], and the amplitude |A0 − A∞| exceeds twice its own error.
+//!
+//! [`fit_relaxation`] (what `summary.json` reports) adds two things:
+//! - errors that hold for correlated residuals: successive cycles (or samples) of a sheared
+//!   packing are correlated, and the covariance error assumes they are not, so it is too small by
+//!   up to √((1+ρ)/(1−ρ)) for lag-one correlation ρ. A moving-block bootstrap of the residuals
+//!   (blocks longer than their correlation) refits each resample; the larger of the two errors is
+//!   kept;
+//! - a verdict that tells apart the ways a relaxation can fail to be resolved: faster than the
+//!   first point (the value at γ_acc = 0 differs from a flat series: it relaxed within the first
+//!   cycle), slower than the run (a significant drift with no plateau), or none at all.
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::Serialize;
@@ -15,6 +24,21 @@ use serde::Serialize;
 pub const MAX_RELATIVE_ERROR: f64 = 0.5;
 /// Levenberg–Marquardt iteration cap.
 const MAX_ITERATIONS: usize = 200;
+
+/// What a relaxation fit concluded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// κ⁻¹ resolved inside the data.
+    Resolved,
+    /// The series is flat but its start value (γ_acc = 0) lies off its plateau: κ⁻¹ is shorter
+    /// than the strain of the first point (for cycle averages, one cycle).
+    FasterThanFirstPoint,
+    /// A significant change with no plateau: κ⁻¹ is longer than the run.
+    SlowerThanRun,
+    /// No significant change.
+    NoRelaxation,
+}
 
 /// A fitted relaxation.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -38,6 +62,9 @@ pub struct Relaxation {
     /// The accumulated strain of the first and last points: the fit's origin (A = A0 at the
     /// first) and the range it covers.
     pub strain_range: [f64; 2],
+    /// The verdict ([`fit_exponential`] alone knows only resolved / not; [`fit_relaxation`]
+    /// tells the unresolved cases apart).
+    pub verdict: Verdict,
 }
 
 impl Relaxation {
@@ -91,6 +118,7 @@ pub fn fit_exponential(x: &[f64], y: &[f64]) -> Relaxation {
             x.first().copied().unwrap_or(f64::NAN),
             x.get(n.saturating_sub(1)).copied().unwrap_or(f64::NAN),
         ],
+        verdict: Verdict::NoRelaxation,
     };
     if n < 6 || !x.iter().chain(y).all(|v| v.is_finite()) {
         return unresolved;
@@ -109,46 +137,60 @@ pub fn fit_exponential(x: &[f64], y: &[f64]) -> Relaxation {
     let a_inf = y[n - tail..].iter().sum::<f64>() / tail as f64;
     let mut best: Option<(Vector3<f64>, f64)> = None;
     for start_scale in [0.05, 0.2, 1.0] {
-        let mut p = Vector3::new(a_inf, a0, (1.0 / (start_scale * range)).ln());
-        let mut cost = ssr(&p, &xs, y);
-        let mut lambda = 1e-3;
-        for _ in 0..MAX_ITERATIONS {
-            let mut jtj = Matrix3::zeros();
-            let mut jtr = Vector3::zeros();
-            for (&xi, &yi) in xs.iter().zip(y) {
-                let row = Vector3::from(jacobian_row(&p, xi));
-                let r = model(&p, xi) - yi;
-                jtj += row * row.transpose();
-                jtr += row * r;
-            }
-            let mut improved = false;
-            for _ in 0..20 {
-                let mut a = jtj;
-                for d in 0..3 {
-                    a[(d, d)] += lambda * jtj[(d, d)].max(1e-300);
-                }
-                let Some(step) = a.lu().solve(&(-jtr)) else { break };
-                let trial = p + step;
-                let c = ssr(&trial, &xs, y);
-                if c.is_finite() && c < cost {
-                    let converged = (cost - c) <= 1e-14 * cost.max(1e-300);
-                    p = trial;
-                    cost = c;
-                    lambda = (lambda * 0.3).max(1e-12);
-                    improved = !converged;
-                    break;
-                }
-                lambda *= 10.0;
-            }
-            if !improved {
-                break;
-            }
-        }
+        let p = refine(Vector3::new(a_inf, a0, (1.0 / (start_scale * range)).ln()), &xs, y);
+        let cost = ssr(&p, &xs, y);
         if best.as_ref().is_none_or(|(_, c)| cost < *c) {
             best = Some((p, cost));
         }
     }
     let Some((p, cost)) = best else { return unresolved };
+    finish(p, cost, &xs, x0, unresolved)
+}
+
+/// Least squares from the start `p0` (LM, one start): the optimum and its SSR.
+fn refine(p0: Vector3<f64>, xs: &[f64], y: &[f64]) -> Vector3<f64> {
+    let mut p = p0;
+    let mut cost = ssr(&p, xs, y);
+    let mut lambda = 1e-3;
+    for _ in 0..MAX_ITERATIONS {
+        let mut jtj = Matrix3::zeros();
+        let mut jtr = Vector3::zeros();
+        for (&xi, &yi) in xs.iter().zip(y) {
+            let row = Vector3::from(jacobian_row(&p, xi));
+            let r = model(&p, xi) - yi;
+            jtj += row * row.transpose();
+            jtr += row * r;
+        }
+        let mut improved = false;
+        for _ in 0..20 {
+            let mut a = jtj;
+            for d in 0..3 {
+                a[(d, d)] += lambda * jtj[(d, d)].max(1e-300);
+            }
+            let Some(step) = a.lu().solve(&(-jtr)) else { break };
+            let trial = p + step;
+            let c = ssr(&trial, xs, y);
+            if c.is_finite() && c < cost {
+                let converged = (cost - c) <= 1e-14 * cost.max(1e-300);
+                p = trial;
+                cost = c;
+                lambda = (lambda * 0.3).max(1e-12);
+                improved = !converged;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    p
+}
+
+/// Covariance errors and the resolved test at the optimum `p`.
+fn finish(p: Vector3<f64>, cost: f64, xs: &[f64], x0: f64, unresolved: Relaxation) -> Relaxation {
+    let n = xs.len();
+    let range = xs[n - 1];
     // Covariance at the optimum.
     let jac = DMatrix::from_fn(n, 3, |r, c| jacobian_row(&p, xs[r])[c]);
     let dof = (n - 3) as f64;
@@ -178,8 +220,110 @@ pub fn fit_exponential(x: &[f64], y: &[f64]) -> Relaxation {
         a0_stderr,
         a_inf_stderr,
         points: n,
-        strain_range: [x0, x[n - 1]],
+        strain_range: [x0, x0 + range],
+        verdict: if resolved { Verdict::Resolved } else { Verdict::NoRelaxation },
     }
+}
+
+/// Bootstrap resamples of [`fit_relaxation`].
+pub const BOOTSTRAP_RESAMPLES: usize = 200;
+
+/// Length of the bootstrap blocks for residuals `r`: twice their integrated autocorrelation time
+/// (the autocorrelation summed up to its first negative value), at least n^{1/3}, at most n/4.
+fn block_length(r: &[f64]) -> usize {
+    let n = r.len();
+    let mean = r.iter().sum::<f64>() / n as f64;
+    let var = r.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    let mut tau = 0.5;
+    if var > 0.0 {
+        for lag in 1..n / 2 {
+            let c = (0..n - lag).map(|k| (r[k] - mean) * (r[k + lag] - mean)).sum::<f64>()
+                / (n as f64 * var);
+            if c <= 0.0 {
+                break;
+            }
+            tau += c;
+        }
+    }
+    let cube_root = (n as f64).cbrt().ceil() as usize;
+    ((2.0 * tau).ceil() as usize).max(cube_root).min((n / 4).max(1))
+}
+
+/// [`fit_exponential`] with errors from a moving-block bootstrap of the residuals (the larger of
+/// that and the covariance error; deterministic, seeded) and a [`Verdict`]. `initial` is the
+/// value at γ_acc = `initial.0` before the first point (e.g. the prepared state), which tells a
+/// relaxation faster than the first point from no relaxation; `None` if there is none.
+pub fn fit_relaxation(x: &[f64], y: &[f64], initial: Option<(f64, f64)>) -> Relaxation {
+    let mut fit = fit_exponential(x, y);
+    let n = fit.points;
+    if n < 6 || !fit.kappa_inv.is_finite() {
+        return fit;
+    }
+    let x0 = x[0];
+    let xs: Vec<f64> = x[..n].iter().map(|v| v - x0).collect();
+    let y = &y[..n];
+    let p = Vector3::new(fit.a_inf, fit.a0, (1.0 / fit.kappa_inv).ln());
+    let residual: Vec<f64> = xs.iter().zip(y).map(|(&xi, &yi)| yi - model(&p, xi)).collect();
+    let block = block_length(&residual);
+    let mut rng = crate::core::rng::Rng::new(0x5eed_4e1a);
+    let (mut s1, mut s2, mut a1, mut a2, mut count) = (0.0, 0.0, 0.0, 0.0, 0usize);
+    let mut y_star = vec![0.0; n];
+    for _ in 0..BOOTSTRAP_RESAMPLES {
+        let mut k = 0;
+        while k < n {
+            let start = ((rng.uniform() * (n - block + 1) as f64) as usize).min(n - block);
+            for b in 0..block.min(n - k) {
+                y_star[k] = model(&p, xs[k]) + residual[start + b];
+                k += 1;
+            }
+        }
+        let q = refine(p, &xs, &y_star);
+        let (kappa_inv, amp) = ((-q[2]).exp(), q[1] - q[0]);
+        if kappa_inv.is_finite() && amp.is_finite() {
+            s1 += kappa_inv;
+            s2 += kappa_inv * kappa_inv;
+            a1 += amp;
+            a2 += amp * amp;
+            count += 1;
+        }
+    }
+    let spread = |m1: f64, m2: f64| {
+        let c = count as f64;
+        ((m2 / c - (m1 / c).powi(2)).max(0.0) * c / (c - 1.0)).sqrt()
+    };
+    let amp_err = if count > 10 { spread(a1, a2) } else { f64::NAN };
+    if count > 10 {
+        fit.kappa_inv_stderr = fit.kappa_inv_stderr.max(spread(s1, s2));
+    }
+    let range = xs[n - 1];
+    let amplitude_significant = (fit.a0 - fit.a_inf).abs() > 2.0 * amp_err;
+    fit.resolved = fit.resolved
+        && fit.kappa_inv_stderr < MAX_RELATIVE_ERROR * fit.kappa_inv
+        && amplitude_significant;
+    // A significant change over the run: the first and last quarters differ by more than three
+    // (block-averaged) standard errors.
+    let quarter = n / 4;
+    let (head, tail) = (
+        crate::measure::stats::block_average(&y[..quarter]),
+        crate::measure::stats::block_average(&y[n - quarter..]),
+    );
+    let changed = (tail.mean - head.mean).abs() > 3.0 * head.stderr.hypot(tail.stderr);
+    // Is the start value off the series' plateau? Then whatever relaxed did so before the first
+    // point.
+    let plateau = crate::measure::stats::block_average(y);
+    let start_off = initial.is_some_and(|(xi, yi)| {
+        xi < x0 && (yi - plateau.mean).abs() > 3.0 * plateau.stderr.max(f64::EPSILON)
+    });
+    fit.verdict = if fit.resolved {
+        Verdict::Resolved
+    } else if changed && fit.kappa_inv >= 0.5 * range {
+        Verdict::SlowerThanRun
+    } else if start_off && !changed {
+        Verdict::FasterThanFirstPoint
+    } else {
+        Verdict::NoRelaxation
+    };
+    fit
 }
 
 #[cfg(test)]
@@ -239,5 +383,62 @@ mod tests {
         let y: Vec<f64> =
             x.iter().map(|&g| 0.5 - 0.001 * g + 0.01 * (rng.uniform() - 0.5)).collect();
         assert!(!fit_exponential(&x, &y).resolved);
+    }
+
+    #[test]
+    fn verdicts_tell_fast_slow_and_none_apart() {
+        let mut rng = Rng::new(6);
+        let x: Vec<f64> = (1..=100).map(|k| k as f64 * 0.4).collect();
+        let noise = |rng: &mut Rng| 0.01 * (rng.uniform() - 0.5);
+        // Relaxed within the first point: flat at 0.1, started at 0.6.
+        let y: Vec<f64> = x.iter().map(|_| 0.1 + noise(&mut rng)).collect();
+        let fast = fit_relaxation(&x, &y, Some((0.0, 0.6)));
+        assert_eq!(fast.verdict, Verdict::FasterThanFirstPoint, "{fast:?}");
+        assert!(!fast.resolved);
+        // The same series started on its plateau: nothing relaxed.
+        let none = fit_relaxation(&x, &y, Some((0.0, 0.1)));
+        assert_eq!(none.verdict, Verdict::NoRelaxation, "{none:?}");
+        assert_eq!(fit_relaxation(&x, &y, None).verdict, Verdict::NoRelaxation);
+        // A drift with no plateau: slower than the run.
+        let y: Vec<f64> = x.iter().map(|&g| 0.5 - 0.002 * g + noise(&mut rng)).collect();
+        let slow = fit_relaxation(&x, &y, Some((0.0, 0.5)));
+        assert_eq!(slow.verdict, Verdict::SlowerThanRun, "{slow:?}");
+        // Inside the data: resolved.
+        let y: Vec<f64> =
+            x.iter().map(|&g| 0.1 + 0.5 * (-g / 8.0).exp() + noise(&mut rng)).collect();
+        let ok = fit_relaxation(&x, &y, Some((0.0, 0.6)));
+        assert_eq!(ok.verdict, Verdict::Resolved, "{ok:?}");
+        assert!((ok.kappa_inv - 8.0).abs() < 3.0 * ok.kappa_inv_stderr + 0.1, "{ok:?}");
+    }
+
+    /// Strongly correlated residuals (AR(1), ρ = 0.9): the covariance error alone assumes
+    /// independent points and covers the true κ⁻¹ far less often than it should; the
+    /// block-bootstrap error restores the coverage.
+    #[test]
+    fn bootstrap_errors_cover_the_truth_for_correlated_residuals() {
+        let mut rng = Rng::new(11);
+        let x: Vec<f64> = (0..200).map(|k| k as f64 * 0.25).collect();
+        let (trials, mut naive_hits, mut boot_hits) = (40, 0, 0);
+        for _ in 0..trials {
+            let mut e = 0.0;
+            let y: Vec<f64> = x
+                .iter()
+                .map(|&g| {
+                    e = 0.9 * e + 0.02 * (rng.uniform() - 0.5);
+                    0.2 + 0.4 * (-g / 10.0).exp() + e
+                })
+                .collect();
+            let naive = fit_exponential(&x, &y);
+            let boot = fit_relaxation(&x, &y, None);
+            assert_eq!(naive.kappa_inv, boot.kappa_inv);
+            assert!(boot.kappa_inv_stderr >= naive.kappa_inv_stderr);
+            naive_hits += ((naive.kappa_inv - 10.0).abs() < 2.0 * naive.kappa_inv_stderr) as u32;
+            boot_hits += ((boot.kappa_inv - 10.0).abs() < 2.0 * boot.kappa_inv_stderr) as u32;
+        }
+        eprintln!("2σ coverage: covariance {naive_hits}/{trials}, bootstrap {boot_hits}/{trials}");
+        // 2σ covers ≈ 95 % of trials with honest errors.
+        assert!(boot_hits as f64 >= 0.8 * trials as f64, "bootstrap {boot_hits}/{trials}");
+        assert!(naive_hits < boot_hits, "naive {naive_hits} vs bootstrap {boot_hits}");
+        assert!((naive_hits as f64) < 0.8 * trials as f64, "naive {naive_hits}/{trials}");
     }
 }

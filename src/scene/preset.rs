@@ -12,7 +12,8 @@
 //!                compression_max_time, stage_max_time, settle_max_time (caps, in t0)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
-//!                max_overlap (guard on δn/d), max_gap_ratio (guard on the wall gap)
+//!                max_overlap (guard on δn/d; default min(0.5, 1000 P/k_n)), max_gap_ratio (guard on
+//!                the wall gap)
 //! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after,
 //!                shear_stress ("symmetric" | "xy" | "yx")
 //! [output]       png, mp4, rrd, frame_every, frames_per_cycle, size, colour, forces, fps
@@ -208,7 +209,9 @@ pub struct RunSection {
     /// Wall-clock seconds between checkpoints.
     pub checkpoint_secs: f64,
     /// Guard: the run stops if any contact overlaps by more than this δn/d (d = b_i + b_j).
-    pub max_overlap: f64,
+    /// Unset: [`RunSection::overlap_limit`] scales it with the expected overlap P/k_n.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_overlap: Option<f64>,
     /// Guard: the run stops if the wall gap leaves [h0/r, r h0] (h0 at the start of the run).
     pub max_gap_ratio: f64,
 }
@@ -219,9 +222,30 @@ impl Default for RunSection {
             strain: 20.0,
             time: 100.0,
             checkpoint_secs: 60.0,
-            max_overlap: 0.05,
+            max_overlap: None,
             max_gap_ratio: 2.0,
         }
+    }
+}
+
+/// The default overlap guard is a multiple of the expected overlap P/k_n, capped:
+/// δn/d ≤ min(0.5, 1000 P/k_n). The guard is there to catch a numerical failure, which grows
+/// overlaps without bound and trips any such limit within a few steps; it must not stop a run on
+/// a resolved physical state. Sheared force chains carry up to ~100 P d̄ while a packing dilates
+/// from rest (docs/MODEL-NOTES.md, "Starting shear": at k_n/P = 10³, seed 7, δn/d peaks at 0.06
+/// for J = 0.1 and 0.23 for J = 1, the same with δt halved), so a fixed δn/d limit stops soft
+/// scenes while being loose for stiff ones. How deep contacts got is a question of the model's
+/// accuracy, reported as `run.max_overlap_seen` in summary.json.
+pub const OVERLAP_GUARD_FORCE: f64 = 1000.0;
+/// The cap of the default overlap guard (δn/d): half of b_i + b_j, where two ellipses side by
+/// side overlap by a quarter of their combined width.
+pub const OVERLAP_GUARD_CAP: f64 = 0.5;
+
+impl RunSection {
+    /// The overlap guard δn/(b_i + b_j) of a scene with contact stiffness k_n/P:
+    /// `max_overlap` if set, otherwise min(0.5, 1000 P/k_n).
+    pub fn overlap_limit(&self, stiffness: f64) -> f64 {
+        self.max_overlap.unwrap_or((OVERLAP_GUARD_FORCE / stiffness).min(OVERLAP_GUARD_CAP))
     }
 }
 
@@ -462,12 +486,9 @@ impl Preset {
             require(r.strain > 0.0, "run.strain", r.strain, "> 0 (accumulated strain)")?;
         }
         require(r.checkpoint_secs > 0.0, "run.checkpoint_secs", r.checkpoint_secs, "> 0")?;
-        require(
-            r.max_overlap > 0.0 && r.max_overlap <= 1.0,
-            "run.max_overlap",
-            r.max_overlap,
-            "0 < δn/d ≤ 1",
-        )?;
+        if let Some(v) = r.max_overlap {
+            require(v > 0.0 && v <= 1.0, "run.max_overlap", v, "0 < δn/d ≤ 1")?;
+        }
         require(r.max_gap_ratio > 1.0, "run.max_gap_ratio", r.max_gap_ratio, "> 1")?;
         let m = &self.measure;
         if m.samples_per_cycle < 4 {
