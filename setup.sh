@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what arrest needs at run and test time on Debian/Ubuntu: the software Vulkan driver
 # (lavapipe) for headless rendering, the X libraries and Xvfb for the viewer, ffmpeg for MP4, and
-# the official Rerun SDK (Python) that the tests use to read `.rrd` recordings back.
+# the official Rerun SDK (Python) that the tests use to read `.rrd` recordings back, and OVITO's
+# Python module that they use to read `--dump` trajectories back.
 # Idempotent; uses sudo when not run as root.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -25,4 +26,8 @@ if [ ! -x .venv/bin/rerun ]; then
   python3 -m venv .venv
   .venv/bin/pip install -q "rerun-sdk==0.36.3"
   .venv/bin/rerun analytics disable >/dev/null 2>&1 || true
+fi
+# OVITO's Python module, which the tests use to read `--dump` trajectories back.
+if ! .venv/bin/python -c "import ovito" >/dev/null 2>&1; then
+  .venv/bin/pip install -q "ovito==3.17.2"
 fi

@@ -9,16 +9,15 @@ runs that reached a steady state at N = 300, and draw data and fits against log 
 are drawn, not fitted: they show the N-dependence).
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
-(at least a quarter of the run) the means of φ and σ_yy/P in the first and second half agree
-within 2 standard errors (block-averaged): no drift of φ or σ_yy beyond their errors, and the
-mean σ_yy/P within 0.1 of 1 (the window's virial σ_yy matches the force across lines to ≈ 8 %,
-tests/packing.rs; a column still dilating against the drag has σ_yy well above P). Only finished runs (with summary.json) are
-analysed. A run with
-no such s0 is "not steady" and is reported but not fitted.
+(at least a quarter of the run) the means of φ, σ_yy/P and the wall gap h in the first and
+second half agree within 2 standard errors (block-averaged): no drift beyond the errors (a
+column still dilating against the drag shows it in h). Only finished runs (with summary.json)
+are analysed. A run with no such s0 is "not steady" and is reported but not fitted.
 
 Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG   (needs numpy, scipy, matplotlib)
 """
 import csv
+import gzip
 import json
 import sys
 from pathlib import Path
@@ -37,7 +36,12 @@ def block_se(x):
     return best
 
 
-def steady_start(strain, phi, syy):
+def steady_start(strain, phi, syy, gap):
+    """Earliest s0 on a 2 % grid such that over [s0, end] (at least a quarter of the run and 64
+    samples) the first- and second-half means of φ, σ_yy and the wall gap h agree within 2 block
+    standard errors: no dilation or compaction left. σ_yy itself need not equal P: at J ≥ 0.5 the
+    anisotropic drag of the tilted ellipses pushes the packing towards the mid-plane, and the bulk
+    σ_yy stays above the wall's P at constant h (docs/MODEL-NOTES.md, "J ≥ 0.5")."""
     end = strain[-1]
     for s0 in np.arange(0.0, 0.75 * end + 1e-9, 0.02 * end):
         keep = strain >= s0
@@ -46,20 +50,20 @@ def steady_start(strain, phi, syy):
             break
         half = n // 2
         ok = True
-        for x in (phi[keep], syy[keep]):
+        for x in (phi[keep], syy[keep], gap[keep]):
             a, b = x[:half], x[half:]
             se = np.hypot(block_se(a), block_se(b))
             if abs(a.mean() - b.mean()) > 2 * se:
                 ok = False
-        # A column still dilating against the drag has σ_yy above P (docs/MODEL-NOTES.md); the
-        # window's virial σ_yy matches the force across lines to ≈ 8 % (tests/packing.rs).
-        if ok and abs(syy[keep].mean() - 1.0) <= 0.1:
+        if ok:
             return s0
     return None
 
 
 def analyse(run):
-    rows = list(csv.DictReader(open(run / "timeseries.csv")))
+    path = run / "timeseries.csv"
+    fh = open(path) if path.exists() else gzip.open(run / "timeseries.csv.gz", "rt")
+    rows = list(csv.DictReader(fh))
     col = lambda k: np.array([float(r[k]) for r in rows])
     strain = col("accumulated_strain")
     phi, z, syy = col("packing_fraction"), col("contact_number"), col("sigma_yy")
@@ -70,7 +74,8 @@ def analyse(run):
     count = int(preset.split("count = ")[1].split()[0])
     start = "continued" if 'kind = "load"' in preset else "random"
     j = float(col("shear_rate")[0])
-    s0 = steady_start(strain, phi, syy)
+    gap = col("wall_gap")
+    s0 = steady_start(strain, phi, syy, gap)
     steady = s0 is not None
     keep = strain >= (s0 if steady else strain[-1] / 2)
     out = {
@@ -91,6 +96,7 @@ def analyse(run):
         "S2": col("nematic_order"),
         "theta_deg": col("mean_angle_deg"),
         "sigma_yy": syy,
+        "wall_gap": gap,
         "mu_xy": -sxy,
         "mu_yx": -syx,
         "mu_sym": -0.5 * (sxy + syx),

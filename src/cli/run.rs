@@ -43,6 +43,9 @@ pub struct RunArgs {
     /// Write a Rerun recording.
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
+    /// Write the trajectory as extended XYZ (OVITO, ASE), one frame per --frame-every.
+    #[arg(long, value_name = "FILE")]
+    pub dump: Option<PathBuf>,
     /// Stream the recording to a running Rerun viewer (e.g. rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, value_name = "ADDR")]
     pub rrd_connect: Option<String>,
@@ -103,6 +106,9 @@ fn output_overrides(args: &RunArgs) -> Vec<String> {
     }
     if let Some(p) = &args.rrd {
         sets.push(format!("output.rrd={}", q(p)));
+    }
+    if let Some(p) = &args.dump {
+        sets.push(format!("output.dump={}", q(p)));
     }
     if let Some(v) = args.frame_every {
         sets.push(format!("output.frame_every={v:?}"));

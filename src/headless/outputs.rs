@@ -1,4 +1,6 @@
-//! Pictures and recordings of a run: PNG frames, an MP4 movie, a Rerun recording. Each is opened
+//! Pictures and recordings of a run: PNG frames, an MP4 movie, a Rerun recording, an
+//! extended-XYZ trajectory for OVITO (`--dump`, written from the state itself in double
+//! precision). Each is opened
 //! only if asked for: no GPU device without frames or a movie, no recording stream without
 //! `--rrd`, no contact network captured unless a colour mode or the force network needs it.
 //!
@@ -32,6 +34,8 @@ pub struct OutputOptions {
     pub rrd: Option<PathBuf>,
     /// Address of a running Rerun viewer to stream to.
     pub rrd_connect: Option<String>,
+    /// Extended-XYZ trajectory.
+    pub dump: Option<PathBuf>,
     /// Accumulated strain between frames.
     pub frame_every: Option<f64>,
     /// Frames per oscillation period (instead of `frame_every`).
@@ -59,6 +63,7 @@ impl OutputOptions {
             mp4: o.mp4.clone(),
             rrd: o.rrd.clone(),
             rrd_connect: None,
+            dump: o.dump.clone(),
             frame_every: o.frame_every,
             frames_per_cycle: o.frames_per_cycle,
             size,
@@ -82,7 +87,7 @@ impl OutputOptions {
 
     /// Whether anything at all is asked for.
     pub fn is_empty(&self) -> bool {
-        !self.wants_frames() && !self.wants_rrd()
+        !self.wants_frames() && !self.wants_rrd() && self.dump.is_none()
     }
 
     /// What a frame needs captured.
@@ -320,6 +325,9 @@ pub struct RunOutputs {
     cadence: FrameCadence,
     capture: CaptureOptions,
     sink: FrameSink,
+    /// Whether frames are drawn or recorded (a dump alone captures no picture).
+    pictures: bool,
+    dump: Option<crate::io::xyz::XyzDump>,
 }
 
 impl RunOutputs {
@@ -327,7 +335,10 @@ impl RunOutputs {
     pub fn open(preset: &Preset, options: &OutputOptions) -> Result<RunOutputs> {
         let label = format!("{} — μp = {}", preset.name, preset.particles.friction);
         let sink = FrameSink::open(options, &preset.name).context("opening the run's outputs")?;
+        let dump = options.dump.as_deref().map(crate::io::xyz::XyzDump::create).transpose()?;
         Ok(RunOutputs {
+            pictures: options.wants_frames() || options.wants_rrd(),
+            dump,
             cadence: FrameCadence::new(preset, options),
             capture: options.capture(),
             preset: preset.clone(),
@@ -341,9 +352,14 @@ impl RunObserver for RunOutputs {
     fn sample(&mut self, system: &mut System, index: u64, s: &Sample) -> Result<()> {
         self.sink.log_sample("", s)?;
         if self.cadence.take(index, s.accumulated_strain) {
-            let info = frame_info(&self.preset, &self.label, system, s);
-            let frame = FrameSnapshot::capture(system, self.capture, info);
-            self.sink.frame(&[("", s, &frame)])?;
+            if let Some(dump) = &mut self.dump {
+                dump.write_frame(system)?;
+            }
+            if self.pictures {
+                let info = frame_info(&self.preset, &self.label, system, s);
+                let frame = FrameSnapshot::capture(system, self.capture, info);
+                self.sink.frame(&[("", s, &frame)])?;
+            }
         }
         Ok(())
     }
@@ -353,6 +369,9 @@ impl RunObserver for RunOutputs {
     }
 
     fn finish(&mut self) -> Result<()> {
+        if let Some(dump) = self.dump.take() {
+            dump.finish()?;
+        }
         self.sink.finish()
     }
 }

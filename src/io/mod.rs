@@ -1,5 +1,5 @@
 //! Files at the edge of the program: state files (save/load), CSV tables, PNG frames and MP4
-//! movies (feature `render`), Rerun recordings (feature `rrd`).
+//! movies (feature `render`), Rerun recordings (feature `rrd`), extended-XYZ trajectories (OVITO).
 
 #[cfg(feature = "render")]
 pub mod mp4;
@@ -9,3 +9,4 @@ pub mod png;
 pub mod rrd;
 pub mod state_file;
 pub mod table;
+pub mod xyz;

@@ -16,7 +16,8 @@
 //!                the wall gap)
 //! [measure]      samples_per_cycle, sample_every, wall_exclusion (d̄), steady_after,
 //!                shear_stress ("symmetric" | "xy" | "yx")
-//! [output]       png, mp4, rrd, frame_every, frames_per_cycle, size, colour, forces, fps
+//! [output]       png, mp4, rrd, dump (extended XYZ), frame_every, frames_per_cycle, size, colour,
+//!                forces, fps
 //! ```
 //!
 //! Unknown keys and wrong types are rejected by the parser (with line and column); values out of
@@ -299,6 +300,8 @@ pub struct OutputSection {
     pub mp4: Option<PathBuf>,
     /// Rerun recording.
     pub rrd: Option<PathBuf>,
+    /// Extended-XYZ trajectory (OVITO), one frame per picture frame.
+    pub dump: Option<PathBuf>,
     /// Accumulated strain between frames.
     pub frame_every: Option<f64>,
     /// Frames per oscillation period (instead of `frame_every`).
