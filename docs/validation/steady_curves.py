@@ -9,9 +9,9 @@ runs that reached a steady state at N = 300, and draw data and fits against log 
 are drawn, not fitted: they show the N-dependence).
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
-(at least a quarter of the run) the means of φ, σ_yy/P and the wall gap h in the first and
-second half agree within 2 standard errors (block-averaged): no drift beyond the errors (a
-column still dilating against the drag shows it in h). Only finished runs (with summary.json)
+(at least a quarter of the run) the means of φ, S2, σ_yy/P and the wall gap h in the first and
+second half agree within 2 standard errors (block-averaged): no drift beyond the errors, and
+the mean σ_yy/P within 0.1 of 1 (a column still creeping open holds σ_yy above P by its drag). Only finished runs (with summary.json)
 are analysed. A run with no such s0 is "not steady" and is reported but not fitted.
 
 Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG   (needs numpy, scipy, matplotlib)
@@ -36,12 +36,13 @@ def block_se(x):
     return best
 
 
-def steady_start(strain, phi, syy, gap):
+def steady_start(strain, phi, syy, gap, s2):
     """Earliest s0 on a 2 % grid such that over [s0, end] (at least a quarter of the run and 64
-    samples) the first- and second-half means of φ, σ_yy and the wall gap h agree within 2 block
-    standard errors: no dilation or compaction left. σ_yy itself need not equal P: at J ≥ 0.5 the
-    anisotropic drag of the tilted ellipses pushes the packing towards the mid-plane, and the bulk
-    σ_yy stays above the wall's P at constant h (docs/MODEL-NOTES.md, "J ≥ 0.5")."""
+    samples) the first- and second-half means of φ, S2, σ_yy and the wall gap h agree within 2
+    standard errors (√2 × the second half's block error), and the mean σ_yy/P is within 0.1 of 1. A column that still creeps open,
+    however slowly, has σ_yy above P by the drag of the whole column (docs/MODEL-NOTES.md,
+    "J ≥ 0.3": at J = 1, h growing 1 % per unit strain holds σ_yy at 1.2–1.6 P), and at N = 300
+    the drift of h is often within its noise over a run while σ_yy shows it."""
     end = strain[-1]
     for s0 in np.arange(0.0, 0.75 * end + 1e-9, 0.02 * end):
         keep = strain >= s0
@@ -50,12 +51,14 @@ def steady_start(strain, phi, syy, gap):
             break
         half = n // 2
         ok = True
-        for x in (phi[keep], syy[keep], gap[keep]):
+        for x in (phi[keep], s2[keep], syy[keep], gap[keep]):
             a, b = x[:half], x[half:]
-            se = np.hypot(block_se(a), block_se(b))
+            # The second half's noise for both: a trend in the first half would inflate its
+            # own block error and hide itself.
+            se = np.sqrt(2.0) * block_se(b)
             if abs(a.mean() - b.mean()) > 2 * se:
                 ok = False
-        if ok:
+        if ok and abs(syy[keep].mean() - 1.0) <= 0.1:
             return s0
     return None
 
@@ -75,7 +78,7 @@ def analyse(run):
     start = "continued" if 'kind = "load"' in preset else "random"
     j = float(col("shear_rate")[0])
     gap = col("wall_gap")
-    s0 = steady_start(strain, phi, syy, gap)
+    s0 = steady_start(strain, phi, syy, gap, col("nematic_order"))
     steady = s0 is not None
     keep = strain >= (s0 if steady else strain[-1] / 2)
     out = {
@@ -117,13 +120,23 @@ def fit(rows, key, form):
     if form == "minus":  # y = c − a J^{1/n}
         f = lambda J, c, a, n: c - a * J ** (1.0 / n)
         p0 = (y.max() + 0.02, (y.max() - y.min()) * 2, 2.0)
+        bounds = ([y.max() - 0.05, 0.0, 0.3], [y.max() + 2.0, 100.0, 10.0])
     else:  # y = c + a J^{n}
         f = lambda J, c, a, n: c + a * J**n
         p0 = (y.min() * 0.8, (y.max() - y.min()) * 2, 0.5)
+        bounds = ([-0.5, 0.0, 0.05], [y.min() + 0.05, 100.0, 3.0])
     try:
-        p, cov = curve_fit(f, js, y, p0=p0, sigma=e, absolute_sigma=True, maxfev=20000)
-        err = np.sqrt(np.diag(cov))
+        p, cov = curve_fit(f, js, y, p0=p0, sigma=e, absolute_sigma=True, bounds=bounds,
+                           maxfev=20000)
         chi2 = float((((f(js, *p) - y) / e) ** 2).sum() / max(len(js) - 3, 1))
+        # The block errors of single runs miss the run-to-run (history) scatter that χ²/dof > 1
+        # shows: scale the parameter errors by √(χ²/dof) when it exceeds 1.
+        err = np.sqrt(np.diag(cov)) * np.sqrt(max(chi2, 1.0))
+        # A parameter on its bound is not determined by the data: its error means nothing.
+        at_bound = [bool(min(abs(v - lo), abs(hi - v)) < 1e-6 * max(1.0, abs(v)))
+                    for v, lo, hi in zip(p, *bounds)]
+        if any(at_bound):
+            err = np.where(at_bound, np.nan, err)
         return f, p, err, chi2
     except Exception as exc:  # too few points or no convergence
         print(f"fit of {key}: {exc}", file=sys.stderr)
@@ -188,6 +201,15 @@ def main():
               f"Z {r['Z']:.3f}", f"syy {r['sigma_yy']:.3f}", f"mu_xy {r['mu_xy']:.3f}",
               f"mu_sym {r['mu_sym']:.3f}", f"mu_wall {r['mu_wall']:.3f}")
     print(json.dumps(fits, indent=1))
+    print("| run | μp | J | N | start | strain | steady from | φ | Z | σ_yy/P | μ (symmetric) | μ (τ_xy) | μ (walls) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        v = lambda k, d=3: f"{r[k]:.{d}f} ± {r[k + '_err']:.{d}f}"
+        paren = (lambda t: t) if r["steady"] else (lambda t: f"({t})")
+        print(f"| {r['run']} | {r['friction']:g} | {r['J']:g} | {r['N']} | {r['start']} | "
+              f"{r['strain_run']:g} | {r['steady_from_strain'] if r['steady'] else 'not steady'} | "
+              f"{paren(v('phi'))} | {paren(v('Z', 2))} | {r['sigma_yy']:.2f} | "
+              f"{paren(v('mu_sym'))} | {paren(v('mu_xy'))} | {paren(v('mu_wall'))} |")
 
 
 if __name__ == "__main__":
