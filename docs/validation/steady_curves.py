@@ -180,7 +180,7 @@ def main():
                 res = fit(st, key, form)
                 if res:
                     f, p, err, chi2 = res
-                    fits[f"{key} mu_p={mu}"] = {
+                    fits[f"{key}, μp = {mu:g}"] = {
                         "c": [p[0], err[0]], "a": [p[1], err[1]], "n": [p[2], err[2]],
                         "chi2_per_dof": chi2, "points": len(st),
                     }
@@ -201,15 +201,23 @@ def main():
               f"Z {r['Z']:.3f}", f"syy {r['sigma_yy']:.3f}", f"mu_xy {r['mu_xy']:.3f}",
               f"mu_sym {r['mu_sym']:.3f}", f"mu_wall {r['mu_wall']:.3f}")
     print(json.dumps(fits, indent=1))
-    print("| run | μp | J | N | start | strain | steady from | φ | Z | σ_yy/P | μ (symmetric) | μ (τ_xy) | μ (walls) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    md = ["| run | μp | J | N | start | strain | steady from | φ | Z | σ_yy/P | μ (symmetric) "
+          "| μ (τ_xy) | μ (walls) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         v = lambda k, d=3: f"{r[k]:.{d}f} ± {r[k + '_err']:.{d}f}"
         paren = (lambda t: t) if r["steady"] else (lambda t: f"({t})")
-        print(f"| {r['run']} | {r['friction']:g} | {r['J']:g} | {r['N']} | {r['start']} | "
-              f"{r['strain_run']:g} | {r['steady_from_strain'] if r['steady'] else 'not steady'} | "
-              f"{paren(v('phi'))} | {paren(v('Z', 2))} | {r['sigma_yy']:.2f} | "
-              f"{paren(v('mu_sym'))} | {paren(v('mu_xy'))} | {paren(v('mu_wall'))} |")
+        md.append(f"| {r['run']} | {r['friction']:g} | {r['J']:g} | {r['N']} | {r['start']} | "
+                  f"{r['strain_run']:g} | "
+                  f"{r['steady_from_strain'] if r['steady'] else 'not steady'} | "
+                  f"{paren(v('phi'))} | {paren(v('Z', 2))} | {r['sigma_yy']:.2f} | "
+                  f"{paren(v('mu_sym'))} | {paren(v('mu_xy'))} | {paren(v('mu_wall'))} |")
+    md += ["", "| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | points |", "|---|---|---|---|---|---|"]
+    for k, v in fits.items():
+        f = lambda p: f"{p[0]:.3g} ± {p[1]:.2g}" if p[1] == p[1] else f"{p[0]:.3g} (at its bound)"
+        md.append(f"| {k} | {f(v['c'])} | {f(v['a'])} | {f(v['n'])} | "
+                  f"{v['chi2_per_dof']:.2f} | {v['points']} |")
+    out_csv.with_suffix(".md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
 
 
 if __name__ == "__main__":
