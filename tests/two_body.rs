@@ -318,5 +318,15 @@ fn spring_rate_vanishes_for_rigid_motion_of_the_pair() {
         let (mx, my) = (-w * g.cy, w * g.cx);
         let expect = -(mx * -g.ny + my * g.nx);
         assert!((slip_rate(&c, &vi, &Dof { x: 0.0, y: 0.0, theta: 0.0 }) - expect).abs() < 1e-12);
+        // The overlap rate: zero for rigid motion, +s when j moves along n (towards i), and the
+        // age of a new contact δn/δ̇n, capped at the step.
+        use arrest::core::contact_law::{approach_rate, contact_age};
+        assert!(approach_rate(&c, &at(0.0, 0.0), &at(rx, ry)).abs() < 1e-12);
+        let vj = Dof { x: slide * g.nx, y: slide * g.ny, theta: 0.0 };
+        let rest = Dof { x: 0.0, y: 0.0, theta: 0.0 };
+        assert!((approach_rate(&c, &rest, &vj) - slide).abs() < 1e-12);
+        assert_eq!(contact_age(1e-3, 0.5, 1.0), 2e-3);
+        assert_eq!(contact_age(1e-3, 1e-4, 1.0), 1.0);
+        assert_eq!(contact_age(1e-3, -1.0, 1.0), 0.5);
     }
 }
