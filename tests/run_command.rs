@@ -389,3 +389,35 @@ fn an_unreadable_cache_entry_is_prepared_again() {
     assert!(!stderr.contains("preparing it again"), "the replaced entry is read: {stderr}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// With stderr not a terminal (a pipe here, a file in a batch job) and no --quiet, a run prints
+/// plain progress lines — phase, percentage, strain — from its start and at its end; --quiet
+/// prints none.
+#[test]
+fn progress_is_plain_lines_off_a_terminal() {
+    let dir = scratch("plain-progress");
+    let out = arrest()
+        .args(["run", "quick", "--no-cache", "--out"])
+        .arg(dir.join("loud"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert!(
+        lines.iter().any(|l| l.starts_with("prepare: ") && l.contains('%')),
+        "no plain preparation progress:\n{stderr}"
+    );
+    let run_lines: Vec<&&str> = lines.iter().filter(|l| l.starts_with("run: ")).collect();
+    assert!(run_lines.len() >= 2, "start and end of the run:\n{stderr}");
+    assert!(run_lines.iter().all(|l| l.contains("γ_acc") && l.contains('%')), "{stderr}");
+    assert!(run_lines.last().unwrap().starts_with("run: 100%"), "{stderr}");
+    assert!(!stderr.contains('\u{1b}'), "no terminal control codes in a pipe:\n{stderr}");
+    let quiet = arrest()
+        .args(["run", "quick", "--no-cache", "--quiet", "--out"])
+        .arg(dir.join("quiet"))
+        .output()
+        .unwrap();
+    assert!(!String::from_utf8_lossy(&quiet.stderr).contains("run: "));
+    std::fs::remove_dir_all(&dir).ok();
+}

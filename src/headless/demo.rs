@@ -123,7 +123,7 @@ pub fn run_demo(opts: &DemoOptions, presets: [Preset; 2]) -> Result<()> {
                 + 1
         }
     };
-    let bar = run::styled_progress_bar(
+    let mut bar = run::styled_progress_bar(
         opts.quiet,
         expected_frames,
         "demo",
@@ -192,7 +192,7 @@ pub fn run_demo(opts: &DemoOptions, presets: [Preset; 2]) -> Result<()> {
         }
         Ok(stats.into_iter().flatten().collect())
     })?;
-    bar.finish_and_clear();
+    bar.complete();
     sink.finish()?;
     let tables = SCENES
         .iter()

@@ -5,6 +5,7 @@ pub mod accuracy;
 #[cfg(feature = "render")]
 pub mod demo;
 pub mod outputs;
+pub mod progress;
 pub mod run;
 pub mod summary;
 

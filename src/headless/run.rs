@@ -9,6 +9,7 @@
 //! drives). Checkpoints record the state and the files' lengths, so a resumed run truncates the
 //! files to the checkpoint and ends byte-identical to an uninterrupted one.
 
+use super::progress::Progress;
 use super::summary::{self, CYCLES_HEADER, HALFCYCLES_HEADER, TIMESERIES_HEADER, finite};
 use crate::core::preparation::{self, PreparationRecord, Progress as PrepProgress};
 use crate::core::stability::stability;
@@ -21,10 +22,8 @@ use crate::measure::instant::{self, MeasureSet, Sample, Window};
 use crate::measure::schedule::{CycleBuffer, SampleSchedule};
 use crate::scene::preset::{DriveKind, PreparationKind, Preset};
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -202,28 +201,14 @@ fn cache_key(preset: &Preset) -> u64 {
 /// The template of the runs' progress bars.
 const PROGRESS_TEMPLATE: &str = "{prefix:>12} [{bar:30}] {percent:>3}% {msg} ETA {eta}";
 
-fn progress_bar(quiet: bool, len: u64, label: &str) -> ProgressBar {
+fn progress_bar(quiet: bool, len: u64, label: &str) -> Progress {
     styled_progress_bar(quiet, len, label, PROGRESS_TEMPLATE)
 }
 
-/// A progress bar on stderr with an indicatif `template`, hidden when `quiet` or when stderr is
-/// not a terminal.
-pub(crate) fn styled_progress_bar(
-    quiet: bool,
-    len: u64,
-    label: &str,
-    template: &str,
-) -> ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() {
-        return ProgressBar::hidden();
-    }
-    let bar = ProgressBar::new(len);
-    let style = ProgressStyle::with_template(template)
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> ");
-    bar.set_style(style);
-    bar.set_prefix(label.to_string());
-    bar
+/// Progress on stderr with an indicatif `template` on a terminal, plain lines every few seconds
+/// otherwise, nothing when `quiet` ([`Progress`]).
+pub(crate) fn styled_progress_bar(quiet: bool, len: u64, label: &str, template: &str) -> Progress {
+    Progress::new(quiet, len, label, template)
 }
 
 /// The run in progress.
@@ -347,7 +332,7 @@ impl Runner {
     fn drive(&mut self, quiet: bool, threads: usize) -> Result<RunStats> {
         let start = Instant::now();
         let steps_before = self.progress.run_steps;
-        let bar = progress_bar(quiet, 1000, "run");
+        let mut bar = progress_bar(quiet, 1000, "run");
         let mut last_checkpoint = Instant::now();
         let mut last_bar = Instant::now();
         let every = std::time::Duration::from_secs_f64(self.preset.run.checkpoint_secs);
@@ -383,7 +368,7 @@ impl Runner {
                 last_bar = Instant::now();
             }
         }
-        bar.finish_and_clear();
+        bar.complete();
         for o in &mut self.observers {
             o.finish()?;
         }
@@ -528,7 +513,7 @@ pub fn check_fresh(dir: &Path) -> Result<()> {
 /// Start a run in a fresh directory.
 pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<RunStats> {
     check_fresh(&req.out)?;
-    let bar = progress_bar(req.quiet, 1000, "prepare");
+    let mut bar = progress_bar(req.quiet, 1000, "prepare");
     let mut last = Instant::now();
     let mut on_progress = |p: &PrepProgress| {
         if last.elapsed().as_millis() >= 200 {
@@ -544,7 +529,7 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
     let preset = req.preset.clone();
     let (mut system, record) =
         super::with_pool(threads, || prepare(&preset, cache.as_deref(), &mut on_progress))??;
-    bar.finish_and_clear();
+    bar.complete();
     std::fs::create_dir_all(&req.out).with_context(|| format!("creating {}", req.out.display()))?;
     state_file::write_atomic(&req.out.join("preset.toml"), req.preset.to_toml().as_bytes())?;
     state_file::save(
