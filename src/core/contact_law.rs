@@ -161,29 +161,33 @@ impl Shape for Ellipses {
     }
 }
 
-/// Relative tangential velocity v_t at a contact, from the velocities of i and j.
+/// Velocity of j's material point at the contact relative to i's: (u_j + ω_j ẑ×(c − r_j)) −
+/// (u_i + ω_i ẑ×(c − r_i)), with ẑ×(x, y) = (−y, x).
 #[inline]
-pub fn slip_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
+fn relative_contact_velocity(c: &PairContact, vi: &Dof, vj: &Dof) -> (f64, f64) {
     let (ljx, ljy) = (c.cx - c.rx, c.cy - c.ry);
-    // Material velocities at the contact point: u + ω ẑ×(c − r), ẑ×(x, y) = (−y, x).
     let vix = vi.x - vi.theta * c.cy;
     let viy = vi.y + vi.theta * c.cx;
     let vjx = vj.x - vj.theta * ljy;
     let vjy = vj.y + vj.theta * ljx;
-    (vjx - vix) * -c.ny + (vjy - viy) * c.nx
+    (vjx - vix, vjy - viy)
 }
 
-/// Rate of change of the overlap, δ̇n = (v_j − v_i)·n at the contact point (n from j to i):
-/// positive while the bodies approach. Exact to O(δn) for ellipses (the support points, not the
-/// midpoint, carry the rotational part).
+/// Relative tangential velocity v_t at a contact (along t = n rotated by +90°), from the
+/// velocities of i and j.
+#[inline]
+pub fn slip_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
+    let (dx, dy) = relative_contact_velocity(c, vi, vj);
+    -dx * c.ny + dy * c.nx
+}
+
+/// Rate of change of the overlap, δ̇n = (v_j − v_i)·n at the contact point (n from j to i;
+/// length per time): positive while the bodies approach. Exact to O(δn) for ellipses (the
+/// support points, not the midpoint, carry the rotational part).
 #[inline]
 pub fn approach_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
-    let (ljx, ljy) = (c.cx - c.rx, c.cy - c.ry);
-    let vix = vi.x - vi.theta * c.cy;
-    let viy = vi.y + vi.theta * c.cx;
-    let vjx = vj.x - vj.theta * ljy;
-    let vjy = vj.y + vj.theta * ljx;
-    (vjx - vix) * c.nx + (vjy - viy) * c.ny
+    let (dx, dy) = relative_contact_velocity(c, vi, vj);
+    dx * c.nx + dy * c.ny
 }
 
 /// Age τ of a contact first seen at the end of a step of length δt: δn/δ̇n, at most δt. A pair

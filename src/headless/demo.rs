@@ -123,7 +123,7 @@ pub fn run_demo(opts: &DemoOptions, presets: [Preset; 2]) -> Result<()> {
                 + 1
         }
     };
-    let mut bar = run::styled_progress_bar(
+    let mut bar = super::progress::Progress::new(
         opts.quiet,
         expected_frames,
         "demo",

@@ -20,7 +20,9 @@ use crate::measure::asymmetry::{forward_sign, half_cycle_stress};
 use crate::measure::cycle::{CycleAverages, CycleSample, cycle_averages};
 use crate::measure::instant::{self, MeasureSet, Sample, Window};
 use crate::measure::schedule::{CycleBuffer, SampleSchedule};
-use crate::scene::preset::{DriveKind, PreparationKind, Preset};
+use crate::scene::preset::{
+    DriveKind, OVERLAP_GUARD_CAP, OVERLAP_GUARD_FORCE, PreparationKind, Preset,
+};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
@@ -202,13 +204,7 @@ fn cache_key(preset: &Preset) -> u64 {
 const PROGRESS_TEMPLATE: &str = "{prefix:>12} [{bar:30}] {percent:>3}% {msg} ETA {eta}";
 
 fn progress_bar(quiet: bool, len: u64, label: &str) -> Progress {
-    styled_progress_bar(quiet, len, label, PROGRESS_TEMPLATE)
-}
-
-/// Progress on stderr with an indicatif `template` on a terminal, plain lines every few seconds
-/// otherwise, nothing when `quiet` ([`Progress`]).
-pub(crate) fn styled_progress_bar(quiet: bool, len: u64, label: &str, template: &str) -> Progress {
-    Progress::new(quiet, len, label, template)
+    Progress::new(quiet, len, label, PROGRESS_TEMPLATE)
 }
 
 /// The run in progress.
@@ -432,7 +428,11 @@ impl Runner {
              stiffer contact.stiffness or a gentler drive usually helps; a very soft scene may \
              need a larger run.max_overlap.",
             r.overlap_limit(self.preset.contact.stiffness),
-            if r.max_overlap.is_none() { " (default: min(0.5, 1000 P/k_n))" } else { "" },
+            if r.max_overlap.is_none() {
+                format!(" (default: min({OVERLAP_GUARD_CAP}, {OVERLAP_GUARD_FORCE} P/k_n))")
+            } else {
+                String::new()
+            },
             r.max_gap_ratio
         ));
         for n in notes {

@@ -34,7 +34,6 @@ pub const PROPERTIES: &str =
 pub struct XyzDump {
     path: PathBuf,
     out: BufWriter<File>,
-    frames: u64,
 }
 
 impl XyzDump {
@@ -44,12 +43,7 @@ impl XyzDump {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-        Ok(XyzDump { path: path.to_path_buf(), out: BufWriter::new(file), frames: 0 })
-    }
-
-    /// Frames written so far.
-    pub fn frames(&self) -> u64 {
-        self.frames
+        Ok(XyzDump { path: path.to_path_buf(), out: BufWriter::new(file) })
     }
 
     /// Append the current state of `system` as one frame.
@@ -90,7 +84,6 @@ impl XyzDump {
             )
             .map_err(io)?;
         }
-        self.frames += 1;
         Ok(())
     }
 

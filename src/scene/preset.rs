@@ -236,7 +236,8 @@ impl Default for RunSection {
 /// from rest (docs/MODEL-NOTES.md, "Starting shear": at k_n/P = 10³, seed 7, δn/d peaks at 0.06
 /// for J = 0.1 and 0.23 for J = 1, the same with δt halved), so a fixed δn/d limit stops soft
 /// scenes while being loose for stiff ones. How deep contacts got is a question of the model's
-/// accuracy, reported as `run.max_overlap_seen` in summary.json.
+/// accuracy, reported as `run.max_overlap_seen` in summary.json. In force units: the default
+/// stops a run when a contact carries more than 1000 P (b_i + b_j).
 pub const OVERLAP_GUARD_FORCE: f64 = 1000.0;
 /// The cap of the default overlap guard (δn/d): half of b_i + b_j, where two ellipses side by
 /// side overlap by a quarter of their combined width.
