@@ -1,6 +1,7 @@
 //! arrest: DEM simulator for dense suspensions of elliptical particles under oscillatory shear.
 pub mod cli;
 pub mod core;
+pub mod driver;
 pub mod headless;
 pub mod io;
 pub mod measure;

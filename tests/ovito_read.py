@@ -1,4 +1,4 @@
-"""Read an `arrest run --dump` trajectory with OVITO's Python module (tests/dump.rs) and print
+"""Read an `arrest run --dump` trajectory with OVITO's Python module (tests/it/dump.rs) and print
 what OVITO sees as JSON: frame count, and per frame the particle count, positions, orientation
 quaternions, aspherical shapes, type names, contact counts, the cell and the frame attributes."""
 import json

@@ -1,5 +1,5 @@
 """Read an arrest .rrd recording with the official Rerun SDK and print, as JSON, every scalar
-series as [[step, value], ...] per entity path (used by tests/outputs.rs)."""
+series as [[step, value], ...] per entity path (used by tests/it/outputs.rs)."""
 import json
 import sys
 

@@ -1,10 +1,10 @@
 //! `arrest accuracy [PRESET] [--out DIR] [--set K=V]...`: the work-precision study of one scene
 //! (see [`crate::headless::accuracy`]).
 
-use super::UsageError;
-use super::run::resolve_preset;
+use super::{IntegratorArg, UsageError};
 use crate::core::Integrator;
 use crate::headless::accuracy::{AccuracyOptions, run_accuracy};
+use crate::scene::resolve_preset;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -21,8 +21,8 @@ pub struct AccuracyArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Methods to compare.
-    #[arg(long, value_delimiter = ',', default_value = "heun,euler")]
-    pub methods: Vec<String>,
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "heun,euler")]
+    pub methods: Vec<IntegratorArg>,
     /// k_n/P values; the largest is the reference.
     #[arg(long, value_delimiter = ',', default_value = "3e4,1e4,3e3,1e3")]
     pub stiffness: Vec<f64>,
@@ -46,10 +46,11 @@ pub struct AccuracyArgs {
     pub settle: f64,
     /// Rows run concurrently, one thread each (default: all cores).
     #[arg(long)]
-    pub threads: Option<usize>,
+    pub threads: Option<std::num::NonZeroUsize>,
     /// No progress messages.
     #[arg(long)]
     pub quiet: bool,
+    /// The preparation cache (`--cache`, `--no-cache`).
     #[command(flatten)]
     pub cache: super::CacheArgs,
     /// Only redraw accuracy.png/svg of the finished study in --out from its accuracy.json.
@@ -64,19 +65,7 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
         return crate::headless::accuracy::replot(out);
     }
     let preset = resolve_preset(args.preset.as_deref(), &args.set)?;
-    let mut methods = Vec::new();
-    for m in &args.methods {
-        methods.push(match m.as_str() {
-            "heun" => Integrator::Heun,
-            "euler" => Integrator::Euler,
-            other => {
-                return Err(UsageError(format!(
-                    "--methods: unknown method `{other}` (allowed: heun, euler)"
-                ))
-                .into());
-            }
-        });
-    }
+    let methods: Vec<Integrator> = args.methods.iter().map(|&m| m.into()).collect();
     let positive = |name: &str, v: f64| -> Result<()> {
         if v > 0.0 && v.is_finite() {
             Ok(())
@@ -108,9 +97,6 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
         ))
         .into());
     }
-    if args.threads == Some(0) {
-        return Err(UsageError("--threads must be at least 1".into()).into());
-    }
     let out = args
         .out
         .clone()
@@ -122,8 +108,10 @@ pub fn run(args: AccuracyArgs) -> Result<()> {
         ))
         .into());
     }
-    let threads =
-        args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = args
+        .threads
+        .or_else(|| std::thread::available_parallelism().ok())
+        .map_or(1, std::num::NonZeroUsize::get);
     let opts = AccuracyOptions {
         methods,
         stiffness: args.stiffness,

@@ -34,7 +34,7 @@ pub struct BenchArgs {
     pub friction: Vec<f64>,
     /// Thread counts.
     #[arg(long, value_delimiter = ',', default_value = "1")]
-    pub threads: Vec<usize>,
+    pub threads: Vec<std::num::NonZeroUsize>,
     /// Timed steps per repetition.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
@@ -81,8 +81,8 @@ fn render_case(
         .map_err(|e| UsageError(format!("--render {size}: {e}")))?;
     let mut system = packing(args, n, alpha, mu)?;
     let info = FrameInfo { label: format!("N = {n}"), friction: mu, ..FrameInfo::default() };
-    let frame =
-        FrameSnapshot::capture(&mut system, CaptureOptions { contacts: true, forces: false }, info);
+    let options = CaptureOptions { contacts: true, forces: false };
+    let frame = FrameSnapshot::capture(system.evaluated(), options, info);
     let style = SceneStyle { colour: ColourMode::Orientation, forces: false };
     let mut off = Offscreen::new([w, h])?;
     off.render(&[(&frame, style)])?; // warm-up (pipelines, glyph atlas)
@@ -176,7 +176,7 @@ fn run_case(
     n: usize,
     alpha: f64,
     mu: f64,
-    threads: usize,
+    threads: std::num::NonZeroUsize,
 ) -> Result<serde_json::Value> {
     let mut system = packing(args, n, alpha, mu)?;
     let skin = args.skin.unwrap_or(ModelParams::default().skin);
@@ -205,7 +205,7 @@ fn run_case(
             "aspect_ratio": alpha,
             "friction": mu,
             "stiffness": args.stiffness,
-            "threads": threads,
+            "threads": threads.get(),
             "steps": steps,
             "repeat": repeat,
             "wall_secs": wall,

@@ -26,6 +26,7 @@ pub struct DemoArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// The preparation cache (`--cache`, `--no-cache`).
     #[command(flatten)]
     pub cache: super::CacheArgs,
 }

@@ -70,17 +70,57 @@ impl CacheArgs {
     }
 }
 
-/// A user input error: reported with exit code 2.
-#[derive(Debug)]
-pub struct UsageError(pub String);
+pub use crate::scene::UsageError;
 
-impl std::fmt::Display for UsageError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+/// Colour modes on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ColourArg {
+    /// Cyclic orientation map.
+    Orientation,
+    /// Contact-number palette.
+    Contacts,
+    /// Plain.
+    None,
+}
+
+impl From<ColourArg> for crate::scene::ColourMode {
+    fn from(c: ColourArg) -> Self {
+        match c {
+            ColourArg::Orientation => crate::scene::ColourMode::Orientation,
+            ColourArg::Contacts => crate::scene::ColourMode::Contacts,
+            ColourArg::None => crate::scene::ColourMode::None,
+        }
     }
 }
 
-impl std::error::Error for UsageError {}
+impl ColourArg {
+    /// The preset's spelling (`output.colour`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ColourArg::Orientation => "orientation",
+            ColourArg::Contacts => "contacts",
+            ColourArg::None => "none",
+        }
+    }
+}
+
+/// Integrators on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum IntegratorArg {
+    /// Heun (second order; the paper's).
+    Heun,
+    /// Forward Euler (first order; for comparison).
+    Euler,
+}
+
+impl From<IntegratorArg> for crate::core::Integrator {
+    fn from(m: IntegratorArg) -> Self {
+        match m {
+            IntegratorArg::Heun => crate::core::Integrator::Heun,
+            IntegratorArg::Euler => crate::core::Integrator::Euler,
+        }
+    }
+}
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -105,11 +145,8 @@ fn presets_cmd(args: run::PresetsArgs) -> anyhow::Result<()> {
 
 /// Run `f` on a rayon pool with `threads` threads (all cores if None).
 pub fn with_threads<T: Send>(
-    threads: Option<usize>,
+    threads: Option<std::num::NonZeroUsize>,
     f: impl FnOnce() -> T + Send,
 ) -> anyhow::Result<T> {
-    if threads == Some(0) {
-        return Err(UsageError("--threads must be at least 1".into()).into());
-    }
-    crate::headless::with_pool(threads, f)
+    crate::driver::with_pool(threads.map(std::num::NonZeroUsize::get), f)
 }

@@ -2,12 +2,13 @@
 //! headlessly and write its data (see [`crate::headless::run`]). `arrest presets`: list the
 //! built-in scenes.
 
-use super::UsageError;
+use super::ColourArg;
 use crate::core::stability::stability;
 use crate::headless::outputs::{OutputOptions, RunOutputs};
 use crate::headless::run::{self, RunRequest};
 use crate::scene::Preset;
 use crate::scene::builtin::{BUILTIN, DEFAULT_PRESET, builtin};
+use crate::scene::{UsageError, resolve_preset};
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -25,13 +26,14 @@ pub struct RunArgs {
     pub set: Vec<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long)]
-    pub threads: Option<usize>,
+    pub threads: Option<std::num::NonZeroUsize>,
     /// Continue the run in DIR from its last checkpoint.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["preset", "out", "set"])]
     pub resume: Option<PathBuf>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// The preparation cache (`--cache`, `--no-cache`).
     #[command(flatten)]
     pub cache: super::CacheArgs,
     /// Write numbered PNG frames into DIR.
@@ -60,7 +62,7 @@ pub struct RunArgs {
     pub size: Option<String>,
     /// Colour particles by orientation, contacts or none.
     #[arg(long)]
-    pub colour: Option<String>,
+    pub colour: Option<ColourArg>,
     /// Draw the force network.
     #[arg(long)]
     pub forces: bool,
@@ -119,8 +121,8 @@ fn output_overrides(args: &RunArgs) -> Vec<String> {
     if let Some(v) = &args.size {
         sets.push(format!("output.size={v:?}"));
     }
-    if let Some(v) = &args.colour {
-        sets.push(format!("output.colour={v:?}"));
+    if let Some(v) = args.colour {
+        sets.push(format!("output.colour={:?}", v.name()));
     }
     if args.forces {
         sets.push("output.forces=true".into());
@@ -131,34 +133,9 @@ fn output_overrides(args: &RunArgs) -> Vec<String> {
     sets
 }
 
-/// Resolve a preset name or path, apply overrides and validate; errors are usage errors.
-pub fn resolve_preset(name: Option<&str>, overrides: &[String]) -> Result<Preset> {
-    let name = name.unwrap_or(DEFAULT_PRESET);
-    let (text, origin) = match builtin(name) {
-        Some(text) => (text.to_string(), format!("built-in preset `{name}`")),
-        None => {
-            let path = PathBuf::from(name);
-            if !path.exists() {
-                return Err(UsageError(format!(
-                    "no built-in preset or file named `{name}` (`arrest presets` lists the built-in ones)"
-                ))
-                .into());
-            }
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| UsageError(format!("cannot read preset {}: {e}", path.display())))?;
-            (text, format!("preset file {}", path.display()))
-        }
-    };
-    Preset::from_toml(&text, overrides).map_err(|e| UsageError(format!("{origin}: {e}")).into())
-}
-
 /// Run `arrest run`.
 pub fn run(args: RunArgs) -> Result<()> {
-    if let Some(t) = args.threads
-        && t == 0
-    {
-        return Err(UsageError("--threads must be at least 1".into()).into());
-    }
+    let threads = args.threads.map(std::num::NonZeroUsize::get);
     let cache = args.cache.dir();
     let stats = if let Some(dir) = &args.resume {
         if !dir.join("checkpoint.bin").exists() {
@@ -177,7 +154,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                  and recording stop at the interruption"
             );
         }
-        let stats = run::resume(dir, args.threads, args.quiet, Vec::new())?;
+        let stats = run::resume(dir, threads, args.quiet, Vec::new())?;
         eprintln!("resumed run in {} finished", dir.display());
         stats
     } else {
@@ -193,13 +170,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         if !options.is_empty() {
             observers.push(Box::new(RunOutputs::open(&preset, &options)?));
         }
-        let req = RunRequest {
-            preset,
-            out: out.clone(),
-            threads: args.threads,
-            quiet: args.quiet,
-            cache,
-        };
+        let req = RunRequest { preset, out: out.clone(), threads, quiet: args.quiet, cache };
         let stats = run::start(req, observers)?;
         eprintln!("run finished: {}", out.display());
         stats

@@ -1,7 +1,7 @@
 //! `arrest snapshot STATE --out FILE.png`: render a saved state (a preparation, a checkpoint or a
 //! final `state.bin`) to a PNG with the off-screen renderer.
 
-use super::UsageError;
+use super::{ColourArg, UsageError};
 use crate::core::System;
 use crate::io::{png, state_file};
 use crate::measure::frame::{CaptureOptions, FrameInfo, FrameSnapshot};
@@ -34,27 +34,6 @@ pub struct SnapshotArgs {
     pub label: Option<String>,
 }
 
-/// Colour modes on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum ColourArg {
-    /// Cyclic orientation map.
-    Orientation,
-    /// Contact-number palette.
-    Contacts,
-    /// Plain.
-    None,
-}
-
-impl From<ColourArg> for ColourMode {
-    fn from(c: ColourArg) -> Self {
-        match c {
-            ColourArg::Orientation => ColourMode::Orientation,
-            ColourArg::Contacts => ColourMode::Contacts,
-            ColourArg::None => ColourMode::None,
-        }
-    }
-}
-
 /// Run `arrest snapshot`.
 pub fn run(args: SnapshotArgs) -> Result<()> {
     let size = parse_size(&args.size)
@@ -64,13 +43,14 @@ pub fn run(args: SnapshotArgs) -> Result<()> {
     let label = args.label.clone().unwrap_or_else(|| args.state.display().to_string());
     // docs/MODEL.md's measurement window, the presets' default (a state file does not carry one).
     let wall_exclusion = crate::scene::preset::MeasureSection::default().wall_exclusion;
-    let window = Window::new(&system, wall_exclusion);
-    let s = sample(&mut system, &window, MeasureSet { stress: false, ..MeasureSet::ALL });
-    let info = FrameInfo::of(&system, label, &s);
+    let ev = system.evaluated();
+    let window = Window::new(&ev, wall_exclusion);
+    let s = sample(ev, &window, MeasureSet { stress: false, ..MeasureSet::ALL });
+    let info = FrameInfo::of(&ev, label, &s);
     let style = SceneStyle { colour: args.colour.into(), forces: args.forces };
     let options =
         CaptureOptions { contacts: style.colour == ColourMode::Contacts, forces: args.forces };
-    let frame = FrameSnapshot::capture(&mut system, options, info);
+    let frame = FrameSnapshot::capture(ev, options, info);
     let mut renderer = Offscreen::new([size.0, size.1])?;
     let pixels = renderer.render(&[(&frame, style)])?;
     png::write_png(&args.out, pixels, [size.0, size.1])?;

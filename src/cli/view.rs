@@ -9,6 +9,7 @@ pub struct ViewArgs {
     /// A built-in preset (`arrest presets` lists them) or a preset file; none opens the
     /// frictionless vs frictional comparison.
     pub preset: Option<String>,
+    /// The preparation cache (`--cache`, `--no-cache`).
     #[command(flatten)]
     pub cache: super::CacheArgs,
     /// Override a preset key, e.g. `--set particles.count=100` (repeatable; applies to both

@@ -23,8 +23,9 @@ use super::geometry::broad_phase::PairList;
 use super::geometry::narrow_phase::{
     ContactGeometry, PairWarmStart, contact_discs, contact_ellipses,
 };
+use super::guards::PassReport;
 use super::parallel;
-use super::system::{Dof, PassReport};
+use super::state::Dof;
 
 /// Contact force and torques of one pair at one evaluation (zero if not in contact): the part
 /// the force gather reads.

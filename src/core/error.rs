@@ -1,12 +1,13 @@
 //! Errors of the simulation core: bad parameters, impossible set-ups, and numerical failures
 //! caught by the step guard.
 
-use std::fmt;
+use super::guards::StepFailure;
 
 /// An error from the simulation core.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CoreError {
     /// A parameter outside its allowed range.
+    #[error("invalid {field} = {value}: allowed {allowed}")]
     Parameter {
         /// The parameter's name.
         field: &'static str,
@@ -16,21 +17,10 @@ pub enum CoreError {
         allowed: &'static str,
     },
     /// A set-up the core cannot simulate (e.g. a periodic box too short for unique images).
+    #[error("invalid set-up: {0}")]
     Setup(String),
-    /// A step produced a state that is not physical (non-finite or runaway values).
-    Numerical(String),
+    /// A step produced a state that is not physical (non-finite or runaway values); the step
+    /// was undone.
+    #[error("numerical failure: {0}")]
+    Step(StepFailure),
 }
-
-impl fmt::Display for CoreError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CoreError::Parameter { field, value, allowed } => {
-                write!(f, "invalid {field} = {value}: allowed {allowed}")
-            }
-            CoreError::Setup(msg) => write!(f, "invalid set-up: {msg}"),
-            CoreError::Numerical(msg) => write!(f, "numerical failure: {msg}"),
-        }
-    }
-}
-
-impl std::error::Error for CoreError {}

@@ -13,7 +13,12 @@
 //! - [`drive`]: steady and oscillatory shear.
 //! - [`contact_law`]: harmonic normal force, Coulomb-capped tangential spring, torques.
 //! - [`motion`]: overdamped mobility and the integrator updates.
-//! - [`system`]: the state and the Heun/Euler step.
+//! - [`state`]: the plain state types (poses, walls, [`SystemState`]).
+//! - [`system`]: [`System`]: construction, reading, setters.
+//! - `model`: the live state the step works on (crate-private).
+//! - [`pipeline`]: the Heun/Euler step and the scratch buffers it owns.
+//! - [`guards`]: step guards, pass reports, [`StepFailure`].
+//! - [`evaluated`]: [`Evaluated`], the read-only view measurements take.
 //! - [`preparation`]: random and pre-sheared packings.
 //! - [`parallel`]: deterministic chunked parallelism.
 
@@ -21,20 +26,29 @@ pub mod contact_law;
 pub mod drag;
 pub mod drive;
 pub mod error;
+pub mod evaluated;
 pub mod geometry;
+pub mod guards;
+pub mod hash;
+mod model;
 pub mod motion;
 pub mod parallel;
 pub mod params;
+pub mod pipeline;
 pub mod preparation;
 pub mod rng;
 pub mod stability;
+pub mod state;
 pub mod system;
 pub mod units;
 
 pub use drive::{Drive, DriveState};
 pub use error::CoreError;
+pub use evaluated::Evaluated;
+pub use guards::{Guards, PassReport, StepFailure, StepFailureKind};
 pub use params::{Derived, Integrator, ModelParams};
-pub use system::{
-    ContactView, Dof, Guards, LiveChange, Particle, Pose, System, SystemState, WallRow, WallState,
-    WallsSpec,
+pub use pipeline::StepCounters;
+pub use state::{
+    ContactView, Dof, LiveChange, Particle, Pose, SystemState, WallRow, WallState, WallsSpec,
 };
+pub use system::System;

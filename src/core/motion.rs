@@ -14,8 +14,9 @@ use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
 use super::geometry::narrow_phase::rotate_unit;
+use super::guards::PassReport;
 use super::params::Derived;
-use super::system::{Dof, PassReport, Pose};
+use super::state::{Dof, Pose};
 use super::units::FLUID_VISCOSITY;
 use std::f64::consts::PI;
 
@@ -109,6 +110,8 @@ pub struct ParticlePass<'a> {
     pub a: &'a [f64],
     /// Rotational mobility of each particle, 1/(4π η_f a b c_Mr).
     pub rotational_mobility: &'a [f64],
+    /// Factor on each particle's printed translational mobility (the drag law's; 1 as printed).
+    pub translational_scale: &'a [f64],
     /// Positions at the last rebuild (skin criterion).
     pub ref_pos: &'a [(f64, f64)],
     /// Fluid shear rate γ̇ at this stage.
@@ -152,6 +155,9 @@ impl ParticlePass<'_> {
                 f.y += ext[p].y;
                 f.theta += ext[p].theta;
             }
+            // The drag law's size factor, on the force (exactly 1 for the printed law).
+            let k = self.translational_scale[p];
+            (f.x, f.y) = (k * f.x, k * f.y);
             let q = pose[off];
             let (c, s) = (q.cos, q.sin);
             let ef = c * f.x + s * f.y;

@@ -8,6 +8,10 @@
 //! pass, so the forces a thread writes in the pair pass are mostly gathered by the same thread
 //! in the particle pass, from its own cache. With one thread, or too little work to be worth
 //! waking the pool, the whole range runs in place.
+//!
+//! The one use of `unsafe` in the core: handing each thread a `&mut` to its own disjoint range
+//! of a slice (the ranges never overlap, so no two threads alias an element).
+#![allow(unsafe_code)]
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 

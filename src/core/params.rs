@@ -3,7 +3,7 @@
 
 use super::drag::ChwangWu;
 use super::error::CoreError;
-use super::units::{FLUID_VISCOSITY, PRESSURE};
+use super::units::{FLUID_VISCOSITY, MEAN_DIAMETER, PRESSURE};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -35,6 +35,50 @@ impl Integrator {
     }
 }
 
+/// How the fluid's drag and torque on a particle depend on its size (docs/MODEL-NOTES.md, "The J
+/// scale"). The paper prints its 2D formulas without a length; its references (Chwang & Wu,
+/// Datta & Srivastava) give the force and torque on a spheroid with one.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DragLaw {
+    /// As printed (docs/MODEL.md): F = 3π η_f c Δu, with no length, and T = 4π η_f a b c Δω.
+    #[default]
+    AsPrinted,
+    /// Chwang–Wu's force and torque on a prolate spheroid, F = 6π η_f a c Δu and
+    /// T = 8π η_f a b² c Δω, with lengths in units of the mean area-equivalent radius
+    /// R̄ = d̄/2: the printed force times 2a/R̄ and the printed torque times 2b/R̄.
+    ChwangWu,
+}
+
+impl DragLaw {
+    /// The name used in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            DragLaw::AsPrinted => "as-printed",
+            DragLaw::ChwangWu => "chwang-wu",
+        }
+    }
+
+    /// Factor on the printed translational drag of a particle with major semi-axis `a` (d̄).
+    pub fn force_factor(self, a: f64) -> f64 {
+        match self {
+            DragLaw::AsPrinted => 1.0,
+            DragLaw::ChwangWu => 2.0 * a / MEAN_RADIUS,
+        }
+    }
+
+    /// Factor on the printed rotational drag of a particle with minor semi-axis `b` (d̄).
+    pub fn torque_factor(self, b: f64) -> f64 {
+        match self {
+            DragLaw::AsPrinted => 1.0,
+            DragLaw::ChwangWu => 2.0 * b / MEAN_RADIUS,
+        }
+    }
+}
+
+/// The mean area-equivalent radius R̄ = d̄/2, the length unit of [`DragLaw::ChwangWu`].
+const MEAN_RADIUS: f64 = 0.5 * MEAN_DIAMETER;
+
 /// Largest aspect ratio the model accepts (docs/MODEL.md: 1 ≤ α ≤ 10).
 pub const MAX_ASPECT_RATIO: f64 = 10.0;
 
@@ -59,6 +103,9 @@ pub struct ModelParams {
     /// Multiplier on the top wall's drag ζ_w (1 is the model; preparations may use a more mobile
     /// wall while dilute).
     pub wall_drag_scale: f64,
+    /// How drag and torque depend on particle size.
+    #[serde(default)]
+    pub drag_law: DragLaw,
 }
 
 impl Default for ModelParams {
@@ -72,6 +119,7 @@ impl Default for ModelParams {
             dt_over_t0: 0.1,
             skin: 0.1,
             wall_drag_scale: 1.0,
+            drag_law: DragLaw::AsPrinted,
         }
     }
 }

@@ -15,7 +15,8 @@ use super::geometry::Ellipse;
 use super::geometry::narrow_phase::perram_wertheim;
 use super::params::ModelParams;
 use super::rng::Rng;
-use super::system::{Particle, System, WallRow, WallsSpec};
+use super::state::{Particle, WallRow, WallsSpec};
+use super::system::System;
 use super::units::mean_major_semi_axis;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -425,8 +426,10 @@ const SETTLE_CHECK_EVERY: u64 = 50;
 pub fn settling_measures(system: &mut System, t0: f64) -> (f64, f64) {
     let n = system.n_mobile();
     let gap = system.wall_gap().unwrap_or(1.0);
-    let vy = if system.walls().is_some() { system.top_wall_velocity() } else { 0.0 };
-    let vel = system.velocities();
+    let has_walls = system.walls().is_some();
+    let ev = system.evaluated();
+    let vy = if has_walls { ev.top_wall_velocity() } else { 0.0 };
+    let vel = ev.velocities();
     let vmax = vel[..n].iter().map(|v| (v.x * v.x + v.y * v.y).sqrt()).fold(0.0, f64::max);
     (vy.abs() * t0 / gap, vmax * t0)
 }

@@ -291,8 +291,9 @@ pub fn run_accuracy(preset: &Preset, opts: &AccuracyOptions, out: &Path) -> Resu
     let mean_rate = if matches!(drive, Drive::Oscillatory { .. }) { 2.0 / PI * rate } else { rate };
     say(opts.quiet, format!("preparing {} ({} particles)…", preset.name, preset.particles.count));
     let cache = opts.cache.clone();
-    let (base, record) =
-        super::with_pool(None, || run::prepare(preset, cache.as_deref(), &mut |_| true))??;
+    let (base, record) = super::with_pool(None, || {
+        crate::io::prepared::prepare(preset, cache.as_deref(), &mut |_| true)
+    })??;
     let mut ks = opts.stiffness.clone();
     ks.sort_by(|a, b| b.total_cmp(a));
     ks.dedup();

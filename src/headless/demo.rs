@@ -9,10 +9,12 @@
 //! by side into `DIR/demo.mp4`, logs both to `DIR/demo.rrd` (under `frictional/` and
 //! `frictionless/`), and at the end plots S2 and θ against accumulated strain into `DIR/demo.png`.
 
-use super::outputs::{FrameCadence, FrameSink, OutputOptions, frame_info};
-use super::run::{self, RunObserver, RunRequest, RunStats};
+use super::outputs::{FrameCadence, FrameSink, OutputOptions};
+use super::run::{self, RunRequest, RunStats};
 use super::summary::{Table, per_cycle_means};
-use crate::core::System;
+use crate::core::Evaluated;
+use crate::driver::frame_info;
+use crate::driver::{CycleRecord, Observer};
 use crate::io::plot::{PALETTE, Panel, Series, plot_png};
 use crate::measure::cycle::CycleAverages;
 use crate::measure::frame::{CaptureOptions, FrameSnapshot};
@@ -20,7 +22,7 @@ use crate::measure::instant::Sample;
 use crate::measure::relaxation::fit_exponential;
 use crate::render::{ColourMode, SceneStyle};
 use crate::scene::Preset;
-use crate::scene::builtin::builtin;
+pub use crate::scene::demo::{SCENES, demo_presets};
 use anyhow::{Context, Result, anyhow};
 use std::collections::VecDeque;
 use std::path::PathBuf;
@@ -41,12 +43,6 @@ pub struct DemoOptions {
     pub cache: Option<PathBuf>,
 }
 
-/// The two scenes: (directory name, label, friction).
-pub const SCENES: [(&str, &str, f64); 2] = [
-    ("frictionless", "frictionless, μp = 0 (pre-sheared)", 0.0),
-    ("frictional", "frictional, μp = 0.4 (pre-sheared)", 0.4),
-];
-
 enum Msg {
     Sample(usize, Sample),
     Cycle(usize, Sample, CycleAverages),
@@ -64,37 +60,26 @@ struct Forward {
     tx: mpsc::Sender<Msg>,
 }
 
-impl RunObserver for Forward {
-    fn sample(&mut self, system: &mut System, index: u64, s: &Sample) -> Result<()> {
+impl Observer for Forward {
+    fn sample(&mut self, system: Evaluated<'_>, index: u64, s: &Sample) -> Result<()> {
         let send = |m| self.tx.send(m).map_err(|_| anyhow!("the demo's compositor stopped"));
         send(Msg::Sample(self.scene, *s))?;
         if self.cadence.take(index, s.accumulated_strain) {
-            let info = frame_info(&self.preset, &self.label, system, s);
+            let info = frame_info(&self.preset, &self.label, &system, s);
             send(Msg::Frame(self.scene, *s, FrameSnapshot::capture(system, self.capture, info)))?;
         }
         Ok(())
     }
 
-    fn cycle(&mut self, _index: u64, at: &Sample, c: &CycleAverages) -> Result<()> {
+    fn cycle(&mut self, r: &CycleRecord<'_>) -> Result<()> {
         self.tx
-            .send(Msg::Cycle(self.scene, *at, *c))
+            .send(Msg::Cycle(self.scene, *r.at, r.averages))
             .map_err(|_| anyhow!("the demo's compositor stopped"))
     }
 
     fn finish(&mut self) -> Result<()> {
         Ok(())
     }
-}
-
-/// The presets of the two scenes.
-pub fn demo_presets(sets: &[String]) -> Result<[Preset; 2]> {
-    let text = builtin("demo").context("the built-in demo preset is missing")?;
-    let make = |friction: f64| {
-        let mut all = sets.to_vec();
-        all.push(format!("particles.friction={friction}"));
-        Preset::from_toml(text, &all).map_err(|e| anyhow!("demo preset: {e}"))
-    };
-    Ok([make(SCENES[0].2)?, make(SCENES[1].2)?])
 }
 
 /// Run the demo on its two scenes ([`demo_presets`]).

@@ -9,16 +9,4 @@ pub mod progress;
 pub mod run;
 pub mod summary;
 
-/// Run `f` on a rayon pool with `threads` threads (all cores if None).
-pub fn with_pool<T: Send>(
-    threads: Option<usize>,
-    f: impl FnOnce() -> T + Send,
-) -> anyhow::Result<T> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(t) = threads {
-        anyhow::ensure!(t >= 1, "--threads must be at least 1");
-        builder = builder.num_threads(t);
-    }
-    let pool = builder.build()?;
-    Ok(pool.install(f))
-}
+pub use crate::driver::with_pool;

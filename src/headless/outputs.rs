@@ -7,10 +7,10 @@
 //! Frames are taken at samples, one per `frame_every` of accumulated strain (default 0.1), or
 //! `frames_per_cycle` times per oscillation period.
 
-use super::run::RunObserver;
-use crate::core::System;
+use crate::core::Evaluated;
+use crate::driver::{CycleRecord, Observer, frame_info};
 use crate::measure::cycle::CycleAverages;
-use crate::measure::frame::{CaptureOptions, FrameInfo, FrameSnapshot};
+use crate::measure::frame::{CaptureOptions, FrameSnapshot};
 use crate::measure::instant::Sample;
 use crate::render::colormap::OrientationMap;
 use crate::render::{ColourMode, SceneStyle};
@@ -171,28 +171,6 @@ impl FrameCadence {
     }
 }
 
-/// The overlay numbers of a scene's frame: [`FrameInfo::of`] the system, with the preset's
-/// fidelity note.
-pub fn frame_info(preset: &Preset, label: &str, system: &System, s: &Sample) -> FrameInfo {
-    FrameInfo { note: fidelity_note(preset), ..FrameInfo::of(system, label, s) }
-}
-
-/// A short warning when a scene is not at the paper's settings (k_n/P = 3×10⁴, δt = 0.1 t0, N ≈ 1000).
-pub fn fidelity_note(preset: &Preset) -> Option<String> {
-    let mut parts = Vec::new();
-    if preset.contact.stiffness < 3e4 {
-        parts.push(format!("k_n/P = {:.0e}", preset.contact.stiffness));
-    }
-    if preset.integrator.dt > 0.1 {
-        parts.push(format!("δt = {} t0", preset.integrator.dt));
-    }
-    if preset.particles.count < 500 {
-        parts.push(format!("N = {}", preset.particles.count));
-    }
-    (!parts.is_empty())
-        .then(|| format!("demo fidelity: {} (paper: 3e4, 0.1 t0, 1000)", parts.join(", ")))
-}
-
 /// Where frames go: the renderer and the files, opened on demand.
 pub struct FrameSink {
     #[cfg(feature = "render")]
@@ -206,7 +184,8 @@ pub struct FrameSink {
     // Read by the renderer and the recording; a build with neither has no use for them.
     #[cfg_attr(not(any(feature = "render", feature = "rrd")), allow(dead_code))]
     style: SceneStyle,
-    #[cfg_attr(not(any(feature = "render", feature = "rrd")), allow(dead_code))]
+    // The recording's particle colours (the renderer has its own map).
+    #[cfg_attr(not(feature = "rrd"), allow(dead_code))]
     map: OrientationMap,
     frames: u64,
 }
@@ -348,15 +327,15 @@ impl RunOutputs {
     }
 }
 
-impl RunObserver for RunOutputs {
-    fn sample(&mut self, system: &mut System, index: u64, s: &Sample) -> Result<()> {
+impl Observer for RunOutputs {
+    fn sample(&mut self, system: Evaluated<'_>, index: u64, s: &Sample) -> Result<()> {
         self.sink.log_sample("", s)?;
         if self.cadence.take(index, s.accumulated_strain) {
             if let Some(dump) = &mut self.dump {
                 dump.write_frame(system)?;
             }
             if self.pictures {
-                let info = frame_info(&self.preset, &self.label, system, s);
+                let info = frame_info(&self.preset, &self.label, &system, s);
                 let frame = FrameSnapshot::capture(system, self.capture, info);
                 self.sink.frame(&[("", s, &frame)])?;
             }
@@ -364,8 +343,8 @@ impl RunObserver for RunOutputs {
         Ok(())
     }
 
-    fn cycle(&mut self, _index: u64, at: &Sample, c: &CycleAverages) -> Result<()> {
-        self.sink.log_cycle("", at, c)
+    fn cycle(&mut self, r: &CycleRecord<'_>) -> Result<()> {
+        self.sink.log_cycle("", r.at, &r.averages)
     }
 
     fn finish(&mut self) -> Result<()> {

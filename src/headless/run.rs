@@ -10,38 +10,30 @@
 //! files to the checkpoint and ends byte-identical to an uninterrupted one.
 
 use super::progress::Progress;
-use super::summary::{self, CYCLES_HEADER, HALFCYCLES_HEADER, TIMESERIES_HEADER, finite};
-use crate::core::preparation::{self, PreparationRecord, Progress as PrepProgress};
+use super::summary::{self, finite};
+use crate::core::preparation::{PreparationRecord, Progress as PrepProgress};
 use crate::core::stability::stability;
-use crate::core::{Guards, System};
+use crate::core::{Evaluated, Guards, System};
+use crate::driver::rows::{CycleRow, HalfCycleRow, Row, TimeseriesRow};
+use crate::driver::{CycleRecord, Observer, Sampler, SamplerPosition};
+use crate::io::prepared::prepare;
 use crate::io::state_file::{self, StateFile};
-use crate::io::table::{Cell, CsvTable};
-use crate::measure::asymmetry::{forward_sign, half_cycle_stress};
-use crate::measure::cycle::{CycleAverages, CycleSample, cycle_averages};
-use crate::measure::instant::{self, MeasureSet, Sample, Window};
-use crate::measure::schedule::{CycleBuffer, SampleSchedule};
-use crate::scene::preset::{
-    DriveKind, OVERLAP_GUARD_CAP, OVERLAP_GUARD_FORCE, PreparationKind, Preset,
-};
+use crate::io::table::CsvTable;
+use crate::measure::instant::Sample;
+use crate::measure::schedule::SampleSchedule;
+use crate::scene::preset::{DriveKind, OVERLAP_GUARD_CAP, OVERLAP_GUARD_FORCE, Preset};
 use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Something that watches a run (frames, movies, recordings): called after every sample, after
-/// every oscillation cycle, and when the run ends. Observers must not change the physics (they
-/// may evaluate the current state, which changes nothing).
-pub trait RunObserver: Send {
-    /// A sample was taken (index k, its values).
-    fn sample(&mut self, system: &mut System, index: u64, sample: &Sample) -> Result<()>;
-    /// An oscillation period ended at sample `at`.
-    fn cycle(&mut self, _index: u64, _at: &Sample, _averages: &CycleAverages) -> Result<()> {
-        Ok(())
-    }
-    /// The run ended.
-    fn finish(&mut self) -> Result<()>;
-}
+/// An observer of a headless run (frames, movies, recordings): a [`driver::Observer`] that a
+/// run may hand to its worker thread.
+///
+/// [`driver::Observer`]: crate::driver::Observer
+pub trait RunObserver: Observer + Send {}
+impl<T: Observer + Send> RunObserver for T {}
 
 /// What to run and where.
 pub struct RunRequest {
@@ -84,8 +76,6 @@ struct Plan {
     schedule: SampleSchedule,
     /// Index of the last sample.
     last_sample: u64,
-    rate_amplitude: f64,
-    strain_amplitude: f64,
 }
 
 impl Plan {
@@ -102,12 +92,7 @@ impl Plan {
             DriveKind::Steady => ((preset.run.strain / m.sample_every).round() as u64).max(1),
             DriveKind::None => ((preset.run.time / m.sample_every).round() as u64).max(1),
         };
-        Plan {
-            schedule,
-            last_sample,
-            rate_amplitude: drive.shear_rate_amplitude(),
-            strain_amplitude: drive.parameters().0.unwrap_or(0.0),
-        }
+        Plan { schedule, last_sample }
     }
 
     /// Fraction of the run done, for the progress bar.
@@ -117,89 +102,6 @@ impl Plan {
     }
 }
 
-/// Prepare the starting state of a preset, using the cache if given.
-pub fn prepare(
-    preset: &Preset,
-    cache: Option<&Path>,
-    progress: &mut dyn FnMut(&PrepProgress) -> bool,
-) -> Result<(System, Option<PreparationRecord>)> {
-    let target = preset.model_params();
-    if preset.preparation.kind == PreparationKind::Load {
-        let path = preset.preparation.path.as_ref().context("preparation.path is required")?;
-        let file = state_file::load(path)?;
-        let [n, _, _] = file.state.counts;
-        if n != preset.particles.count {
-            bail!(
-                "preparation.path {} holds {n} particles, but particles.count = {}",
-                path.display(),
-                preset.particles.count
-            );
-        }
-        if file.state.params.aspect_ratio != target.aspect_ratio {
-            bail!(
-                "preparation.path {} has aspect ratio {}, but particles.aspect_ratio = {}",
-                path.display(),
-                file.state.params.aspect_ratio,
-                target.aspect_ratio
-            );
-        }
-        let mut system = System::from_state(file.state)?;
-        system.set_params(target)?;
-        system.set_drive(crate::core::Drive::None)?;
-        system.reset_clock();
-        return Ok((system, file.preparation));
-    }
-    let key = cache_key(preset);
-    let cached = cache.map(|dir| dir.join(format!("prep-{key:016x}.state")));
-    if let Some(file) = cached.as_deref().and_then(state_file::load_cached) {
-        let system = System::from_state(file.state)?;
-        return Ok((system, file.preparation));
-    }
-    let packing = preset.packing();
-    let opts = preset.schedule();
-    let (system, record) = match preset.preparation.kind {
-        PreparationKind::Random => preparation::prepare_random(&target, &packing, &opts, progress)?,
-        PreparationKind::Presheared => preparation::prepare_presheared(
-            &target,
-            &packing,
-            preset.preparation.presheared_viscous_number,
-            preset.preparation.presheared_strain,
-            &opts,
-            progress,
-        )?,
-        PreparationKind::Load => unreachable!("handled above"),
-    };
-    if let Some(path) = &cached {
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
-        state_file::save(
-            path,
-            &StateFile { state: system.to_state(), preparation: Some(record.clone()), run: None },
-        )?;
-    }
-    Ok((system, Some(record)))
-}
-
-/// FNV-1a hash of the parts of a preset that determine its preparation.
-fn cache_key(preset: &Preset) -> u64 {
-    let text = json!({
-        "version": state_file::VERSION,
-        "seed": preset.seed,
-        "particles": preset.particles,
-        "contact": preset.contact,
-        "integrator": preset.integrator,
-        "preparation": preset.preparation,
-    })
-    .to_string();
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
 /// The template of the runs' progress bars.
 const PROGRESS_TEMPLATE: &str = "{prefix:>12} [{bar:30}] {percent:>3}% {msg} ETA {eta}";
 
@@ -207,114 +109,80 @@ fn progress_bar(quiet: bool, len: u64, label: &str) -> Progress {
     Progress::new(quiet, len, label, PROGRESS_TEMPLATE)
 }
 
+/// The run's tables, written as the samples and cycles come: `timeseries.csv`, and for
+/// oscillatory drives `cycles.csv` and `halfcycles.csv`. The first observer of every run.
+struct Tables {
+    timeseries: CsvTable,
+    cycles: Option<CsvTable>,
+    halfcycles: Option<CsvTable>,
+}
+
+impl Tables {
+    /// Hand everything written so far to stable storage.
+    fn sync(&self) -> Result<()> {
+        self.timeseries.sync()?;
+        for t in [&self.cycles, &self.halfcycles].into_iter().flatten() {
+            t.sync()?;
+        }
+        Ok(())
+    }
+
+    /// The tables' lengths, for a checkpoint.
+    fn bytes(&self) -> [u64; 3] {
+        [
+            self.timeseries.bytes(),
+            self.cycles.as_ref().map_or(0, |t| t.bytes()),
+            self.halfcycles.as_ref().map_or(0, |t| t.bytes()),
+        ]
+    }
+}
+
+impl Observer for Tables {
+    fn sample(&mut self, _system: Evaluated<'_>, _index: u64, s: &Sample) -> Result<()> {
+        self.timeseries.write(&TimeseriesRow::from(s))
+    }
+
+    fn cycle(&mut self, r: &CycleRecord<'_>) -> Result<()> {
+        if let Some(t) = &mut self.cycles {
+            t.write(&CycleRow::from(r))?;
+        }
+        if let Some(t) = &mut self.halfcycles {
+            t.write(&HalfCycleRow::from(r))?;
+        }
+        Ok(())
+    }
+}
+
 /// The run in progress.
 struct Runner {
     preset: Preset,
     dir: PathBuf,
     plan: Plan,
-    set: MeasureSet,
     system: System,
     record: Option<PreparationRecord>,
     progress: RunProgress,
-    timeseries: CsvTable,
-    cycles: Option<CsvTable>,
-    halfcycles: Option<CsvTable>,
-    /// The cycle in progress (oscillatory drives).
-    cycle_buffer: Option<CycleBuffer>,
+    sampler: Sampler,
+    tables: Tables,
     observers: Vec<Box<dyn RunObserver>>,
 }
 
 impl Runner {
-    fn window(&self) -> Window {
-        Window::new(&self.system, self.preset.measure.wall_exclusion)
-    }
-
-    fn take_sample(&mut self) -> Result<()> {
-        let window = self.window();
-        let s = instant::sample(&mut self.system, &window, self.set);
-        let k = self.progress.next_sample;
-        if k == 0 {
-            self.progress.forward_sign = forward_sign(s.mean_angle_deg);
-        }
-        self.timeseries.write_row(&[
-            Cell::Int(s.step),
-            Cell::Float(s.time),
-            Cell::Float(s.strain),
-            Cell::Float(s.accumulated_strain),
-            Cell::Float(s.shear_rate),
-            Cell::Float(s.packing_fraction),
-            Cell::Float(s.contact_number),
-            Cell::Float(s.contact_number_nonrattler),
-            Cell::Float(s.nematic_order),
-            Cell::Float(s.mean_angle_deg),
-            Cell::Float(s.stress.xx),
-            Cell::Float(s.stress.xy),
-            Cell::Float(s.stress.yy),
-            Cell::Float(s.wall_gap),
-            Cell::Float(s.stress.yx),
-            Cell::Float(s.wall_shear.0),
-            Cell::Float(s.wall_shear.1),
-        ])?;
-        for o in &mut self.observers {
-            o.sample(&mut self.system, k, &s)?;
-        }
-        if let Some(buffer) = &mut self.cycle_buffer
-            && buffer.push(k, CycleSample::of(&s)).is_some()
-        {
-            let (index, c) = self.close_cycle(s.accumulated_strain)?;
-            for o in &mut self.observers {
-                o.cycle(index, &s, &c)?;
-            }
-        }
-        self.progress.next_sample += 1;
+    /// Take the samples due at the current step (through the last one): the tables first,
+    /// then the other observers.
+    fn take_due(&mut self) -> Result<()> {
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut self.tables];
+        observers.extend(self.observers.iter_mut().map(|o| &mut **o as &mut dyn Observer));
+        self.sampler.take_due(&mut self.system, Some(self.plan.last_sample), &mut observers)?;
+        let p = self.sampler.position();
+        self.progress.next_sample = p.next_sample;
+        self.progress.cycles_done = p.cycles_done;
+        self.progress.forward_sign = p.forward_sign;
         Ok(())
     }
 
-    /// Write the averages of the cycle just completed in `cycle_buffer`.
-    fn close_cycle(&mut self, accumulated_strain: f64) -> Result<(u64, CycleAverages)> {
-        let samples = self.cycle_buffer.as_ref().map_or(&[][..], |b| b.samples());
-        let c = cycle_averages(samples, self.plan.rate_amplitude, self.plan.strain_amplitude);
-        let index = self.progress.cycles_done;
-        if let Some(t) = &mut self.cycles {
-            t.write_row(&[
-                Cell::Int(index),
-                Cell::Float(accumulated_strain),
-                Cell::Float(c.viscous_number),
-                Cell::Float(c.mu_prime),
-                Cell::Float(c.mu_double_prime),
-                Cell::Float(c.mu_abs),
-                Cell::Float(c.eta_prime),
-                Cell::Float(c.eta_double_prime),
-                Cell::Float(c.eta_abs),
-                Cell::Float(c.packing_fraction),
-                Cell::Float(c.contact_number),
-                Cell::Float(c.nematic_order),
-            ])?;
-        }
-        if let Some(t) = &mut self.halfcycles {
-            let h = half_cycle_stress(&samples[1..], self.progress.forward_sign);
-            t.write_row(&[
-                Cell::Int(index),
-                Cell::Float(accumulated_strain),
-                Cell::Float(h.forward),
-                Cell::Float(h.backward),
-                Cell::Float(h.asymmetry),
-            ])?;
-        }
-        self.progress.cycles_done += 1;
-        Ok((index, c))
-    }
-
     fn checkpoint(&mut self) -> Result<()> {
-        self.timeseries.sync()?;
-        for t in [&self.cycles, &self.halfcycles].into_iter().flatten() {
-            t.sync()?;
-        }
-        self.progress.csv_bytes = [
-            self.timeseries.bytes(),
-            self.cycles.as_ref().map_or(0, |t| t.bytes()),
-            self.halfcycles.as_ref().map_or(0, |t| t.bytes()),
-        ];
+        self.tables.sync()?;
+        self.progress.csv_bytes = self.tables.bytes();
         // One atomic file: the state, its preparation record and the run's progress.
         let file = StateFile {
             state: self.system.to_state(),
@@ -333,11 +201,7 @@ impl Runner {
         let mut last_bar = Instant::now();
         let every = std::time::Duration::from_secs_f64(self.preset.run.checkpoint_secs);
         loop {
-            while self.progress.next_sample <= self.plan.last_sample
-                && self.plan.schedule.due(&self.system, self.progress.next_sample)
-            {
-                self.take_sample()?;
-            }
+            self.take_due()?;
             if self.progress.next_sample > self.plan.last_sample {
                 break;
             }
@@ -388,13 +252,8 @@ impl Runner {
     /// `failed-state.bin`, and say where everything is.
     fn fail(&mut self, error: anyhow::Error) -> anyhow::Error {
         let mut notes = Vec::new();
-        if let Err(e) = self.timeseries.sync() {
-            notes.push(format!("timeseries.csv: {e:#}"));
-        }
-        for t in [&self.cycles, &self.halfcycles].into_iter().flatten() {
-            if let Err(e) = t.sync() {
-                notes.push(format!("{e:#}"));
-            }
+        if let Err(e) = self.tables.sync() {
+            notes.push(format!("{e:#}"));
         }
         for o in &mut self.observers {
             if let Err(e) = o.finish() {
@@ -540,20 +399,24 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
     system.reset_clock();
     let oscillatory = req.preset.drive.kind == DriveKind::Oscillatory;
     let plan = Plan::new(&req.preset);
-    let mut runner = Runner {
-        plan,
-        set: preset.measure.measure_set(),
-        timeseries: CsvTable::create(&req.out.join("timeseries.csv"), TIMESERIES_HEADER)?,
+    let tables = Tables {
+        timeseries: CsvTable::create_for::<TimeseriesRow>(&req.out.join("timeseries.csv"))?,
         cycles: if oscillatory {
-            Some(CsvTable::create(&req.out.join("cycles.csv"), CYCLES_HEADER)?)
+            Some(CsvTable::create_for::<CycleRow>(&req.out.join("cycles.csv"))?)
         } else {
             None
         },
         halfcycles: if oscillatory {
-            Some(CsvTable::create(&req.out.join("halfcycles.csv"), HALFCYCLES_HEADER)?)
+            Some(CsvTable::create_for::<HalfCycleRow>(&req.out.join("halfcycles.csv"))?)
         } else {
             None
         },
+    };
+    let sampler = Sampler::new(&req.preset, &system);
+    let mut runner = Runner {
+        plan,
+        tables,
+        sampler,
         preset: req.preset,
         dir: req.out,
         system,
@@ -567,7 +430,6 @@ pub fn start(req: RunRequest, observers: Vec<Box<dyn RunObserver>>) -> Result<Ru
             initial_gap: None,
             max_overlap_seen: 0.0,
         },
-        cycle_buffer: plan.schedule.samples_per_cycle().map(CycleBuffer::new),
         observers,
     };
     runner.progress.initial_gap = runner.system.wall_gap();
@@ -601,13 +463,12 @@ pub fn resume(
     let system = System::from_state(file.state)?;
     let oscillatory = preset.drive.kind == DriveKind::Oscillatory;
     let timeseries =
-        CsvTable::resume(&dir.join("timeseries.csv"), TIMESERIES_HEADER, progress.csv_bytes[0])?;
+        CsvTable::resume_for::<TimeseriesRow>(&dir.join("timeseries.csv"), progress.csv_bytes[0])?;
     let (cycles, halfcycles) = if oscillatory {
         (
-            Some(CsvTable::resume(&dir.join("cycles.csv"), CYCLES_HEADER, progress.csv_bytes[1])?),
-            Some(CsvTable::resume(
+            Some(CsvTable::resume_for::<CycleRow>(&dir.join("cycles.csv"), progress.csv_bytes[1])?),
+            Some(CsvTable::resume_for::<HalfCycleRow>(
                 &dir.join("halfcycles.csv"),
-                HALFCYCLES_HEADER,
                 progress.csv_bytes[2],
             )?),
         )
@@ -623,52 +484,39 @@ pub fn resume(
     }
     let plan = Plan::new(&preset);
     // The cycle in progress: its samples are the last rows of timeseries.csv.
-    let mut cycle_buffer = None;
+    let mut samples = Vec::new();
     if let Some(spc) = plan.schedule.samples_per_cycle() {
-        let mut samples = Vec::new();
         let start = progress.cycles_done * spc;
         if progress.next_sample > start {
             let ts = summary::Table::read(&dir.join("timeseries.csv"))?;
-            let col = |name: &str| ts.column(name);
-            let (time, strain, rate, sxy, syx, phi, z, s2, theta) = (
-                col("time"),
-                col("strain"),
-                col("shear_rate"),
-                col("sigma_xy"),
-                col("sigma_yx"),
-                col("packing_fraction"),
-                col("contact_number"),
-                col("nematic_order"),
-                col("mean_angle_deg"),
-            );
+            let columns: Vec<(&str, Vec<f64>)> =
+                TimeseriesRow::COLUMNS.iter().map(|&c| (c, ts.column(c))).collect();
             for k in start as usize..progress.next_sample as usize {
-                samples.push(CycleSample {
-                    time: time[k],
-                    strain: strain[k],
-                    shear_rate: rate[k],
-                    // The reading the run samples with (Sample::shear_stress).
-                    shear_stress: preset.measure.shear_stress.of(sxy[k], syx[k]),
-                    packing_fraction: phi[k],
-                    contact_number: z[k],
-                    nematic_order: s2[k],
-                    mean_angle_deg: theta[k],
-                });
+                let column = |name: &str| {
+                    let values = columns.iter().find(|(c, _)| *c == name).map(|(_, v)| v);
+                    values.and_then(|v| v.get(k)).copied().unwrap_or(f64::NAN)
+                };
+                // The reading the run samples with (Sample::shear_stress).
+                let row = TimeseriesRow::from_columns(column);
+                samples.push(row.cycle_sample(preset.measure.shear_stress));
             }
         }
-        cycle_buffer = Some(CycleBuffer::resumed(spc, start, samples));
     }
+    let position = SamplerPosition {
+        next_sample: progress.next_sample,
+        cycles_done: progress.cycles_done,
+        forward_sign: progress.forward_sign,
+    };
+    let sampler = Sampler::resumed(&preset, &system, position, samples);
     let mut runner = Runner {
         plan,
-        set: preset.measure.measure_set(),
-        timeseries,
-        cycles,
-        halfcycles,
+        tables: Tables { timeseries, cycles, halfcycles },
+        sampler,
         preset,
         dir: dir.to_path_buf(),
         system,
         record: file.preparation,
         progress,
-        cycle_buffer,
         observers,
     };
     // A checkpoint from before the gap guard existed: guard against the gap at resumption.

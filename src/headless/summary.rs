@@ -18,52 +18,6 @@ use anyhow::{Context, Result};
 use serde_json::{Map, Value, json};
 use std::path::Path;
 
-/// Columns of `timeseries.csv`.
-pub const TIMESERIES_HEADER: &[&str] = &[
-    "step",
-    "time",
-    "strain",
-    "accumulated_strain",
-    "shear_rate",
-    "packing_fraction",
-    "contact_number",
-    "contact_number_nonrattler",
-    "nematic_order",
-    "mean_angle_deg",
-    "sigma_xx",
-    "sigma_xy",
-    "sigma_yy",
-    "wall_gap",
-    "sigma_yx",
-    "wall_shear_bottom",
-    "wall_shear_top",
-];
-
-/// Columns of `cycles.csv`.
-pub const CYCLES_HEADER: &[&str] = &[
-    "cycle",
-    "accumulated_strain",
-    "viscous_number",
-    "mu_prime",
-    "mu_double_prime",
-    "mu_abs",
-    "eta_prime",
-    "eta_double_prime",
-    "eta_abs",
-    "packing_fraction",
-    "contact_number",
-    "nematic_order",
-];
-
-/// Columns of `halfcycles.csv` (forward/backward stress statistics).
-pub const HALFCYCLES_HEADER: &[&str] = &[
-    "cycle",
-    "accumulated_strain",
-    "forward_mean_abs_stress",
-    "backward_mean_abs_stress",
-    "asymmetry",
-];
-
 /// A table read back: column lookup by name.
 pub struct Table {
     header: Vec<String>,

@@ -23,6 +23,7 @@
 //! (or a killed writer) never sees a partial file.
 
 use crate::core::geometry::narrow_phase::PairWarmStart;
+use crate::core::hash::fnv1a;
 use crate::core::preparation::PreparationRecord;
 use crate::core::{DriveState, ModelParams, Pose, SystemState, WallState};
 use anyhow::{Context, Result, bail, ensure};
@@ -61,15 +62,6 @@ pub struct StateFile {
     pub preparation: Option<PreparationRecord>,
     /// A run's progress (checkpoints only).
     pub run: Option<serde_json::Value>,
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 fn put_f64s(out: &mut Vec<u8>, values: impl IntoIterator<Item = f64>) {

@@ -3,6 +3,7 @@
 //! Non-finite values are written as empty fields, never as NaN. Floats use Rust's shortest
 //! round-trip form, so a value read back is bit-identical.
 
+use crate::driver::rows::{Row, Value};
 use anyhow::{Context, Result, bail};
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
@@ -96,6 +97,29 @@ impl CsvTable {
         self.bytes += line.len() as u64;
         self.rows += 1;
         Ok(())
+    }
+
+    /// Create (or replace) `path` for rows of type `R`, with its header.
+    pub fn create_for<R: Row>(path: &Path) -> Result<CsvTable> {
+        CsvTable::create(path, R::COLUMNS)
+    }
+
+    /// Reopen a table of rows of type `R` truncated to `bytes` (see [`CsvTable::resume`]).
+    pub fn resume_for<R: Row>(path: &Path, bytes: u64) -> Result<CsvTable> {
+        CsvTable::resume(path, R::COLUMNS, bytes)
+    }
+
+    /// Append one row of a [row type](crate::driver::rows).
+    pub fn write<R: Row>(&mut self, row: &R) -> Result<()> {
+        let cells: Vec<Cell> = row
+            .values()
+            .into_iter()
+            .map(|v| match v {
+                Value::Int(i) => Cell::Int(i),
+                Value::Float(f) => Cell::Float(f),
+            })
+            .collect();
+        self.write_row(&cells)
     }
 
     /// Bytes written so far (header included).

@@ -19,7 +19,7 @@
 //!
 //! Written with 10 significant digits, so positions and angles survive to ~10⁻⁹.
 
-use crate::core::System;
+use crate::core::Evaluated;
 use crate::core::geometry::broad_phase::Group;
 use anyhow::{Context, Result};
 use std::fs::File;
@@ -47,7 +47,7 @@ impl XyzDump {
     }
 
     /// Append the current state of `system` as one frame.
-    pub fn write_frame(&mut self, system: &mut System) -> Result<()> {
+    pub fn write_frame(&mut self, system: Evaluated<'_>) -> Result<()> {
         let counts = crate::measure::instant::contact_counts(system);
         let lx = system.lx();
         let h = system.wall_gap().unwrap_or(0.0);

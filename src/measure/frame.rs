@@ -2,8 +2,8 @@
 //! optional force network, the numbers of the overlay). The renderer, the `.rrd` writer and the
 //! viewer all read this, never the simulation itself.
 
-use crate::core::System;
 use crate::core::geometry::broad_phase::Group;
+use crate::core::{Evaluated, System};
 
 /// One particle as drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,8 +107,12 @@ pub struct CaptureOptions {
 }
 
 impl FrameSnapshot {
-    /// Capture the system's shapes (evaluating its contacts only if `options` asks for them).
-    pub fn capture(system: &mut System, options: CaptureOptions, info: FrameInfo) -> FrameSnapshot {
+    /// Capture the system's shapes (and its contacts if `options` asks for them).
+    pub fn capture(
+        system: Evaluated<'_>,
+        options: CaptureOptions,
+        info: FrameInfo,
+    ) -> FrameSnapshot {
         let lx = system.lx();
         let n = system.n_total();
         let mut contacts = vec![0u8; n];

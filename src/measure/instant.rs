@@ -9,8 +9,8 @@
 //! - stress σ^{kl} = (1/A) Σ_c f^k r^l over contacts whose contact point lies in the window, f the
 //!   force on i from j and r = r_i − r_j; compression positive, σ_yy ≈ P at steady state.
 
-use crate::core::System;
 use crate::core::geometry::broad_phase::Group;
+use crate::core::{Evaluated, System};
 use std::f64::consts::PI;
 
 /// The measurement window: a horizontal band y ∈ [y_lo, y_hi] over the periodic length.
@@ -196,7 +196,7 @@ pub fn packing_fraction(system: &System, window: &Window, inside: &[usize]) -> f
 }
 
 /// Contact count of every particle (walls included) at the current state.
-pub fn contact_counts(system: &mut System) -> Vec<u32> {
+pub fn contact_counts(system: Evaluated<'_>) -> Vec<u32> {
     let mut counts = vec![0u32; system.n_total()];
     for c in system.contacts() {
         counts[c.i] += 1;
@@ -207,7 +207,7 @@ pub fn contact_counts(system: &mut System) -> Vec<u32> {
 
 /// Z over the window particles, and Z after iteratively dropping particles (of the whole
 /// system, walls excepted) with fewer than 3 contacts.
-pub fn contact_number(system: &mut System, inside: &[usize]) -> (f64, f64) {
+pub fn contact_number(system: Evaluated<'_>, inside: &[usize]) -> (f64, f64) {
     let n = system.n_total();
     let groups: Vec<Group> = system.groups().to_vec();
     let edges: Vec<(usize, usize)> = system.contacts().map(|c| (c.i, c.j)).collect();
@@ -274,7 +274,7 @@ pub fn orientation(system: &System, inside: &[usize]) -> (f64, f64) {
 }
 
 /// Stress tensor over contacts whose contact point lies in the window.
-pub fn stress(system: &mut System, window: &Window) -> Stress {
+pub fn stress(system: Evaluated<'_>, window: &Window) -> Stress {
     let mut s = Stress::default();
     for c in system.contacts() {
         if !window.contains(c.point.1) {
@@ -292,13 +292,13 @@ pub fn stress(system: &mut System, window: &Window) -> Stress {
 }
 
 /// Take one sample of the quantities in `set`.
-pub fn sample(system: &mut System, window: &Window, set: MeasureSet) -> Sample {
-    let inside = window_particles(system, window);
+pub fn sample(system: Evaluated<'_>, window: &Window, set: MeasureSet) -> Sample {
+    let inside = window_particles(&system, window);
     let nan = f64::NAN;
     let packing =
-        if set.packing_fraction { packing_fraction(system, window, &inside) } else { nan };
+        if set.packing_fraction { packing_fraction(&system, window, &inside) } else { nan };
     let (z, z_nr) = if set.contact_number { contact_number(system, &inside) } else { (nan, nan) };
-    let (s2, angle) = if set.orientation { orientation(system, &inside) } else { (nan, nan) };
+    let (s2, angle) = if set.orientation { orientation(&system, &inside) } else { (nan, nan) };
     let st = if set.stress {
         stress(system, window)
     } else {

@@ -159,7 +159,7 @@ impl CycleBuffer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::system::LiveChange;
+    use crate::core::LiveChange;
     use crate::core::{ModelParams, Particle};
     use std::f64::consts::PI;
 

@@ -59,6 +59,7 @@ pub fn to_color32(c: Linear) -> Color32 {
 
 const TEXT: Color32 = Color32::from_rgb(30, 30, 34);
 const MUTED: Color32 = Color32::from_rgb(95, 95, 105);
+const NOTE: Color32 = Color32::from_rgb(170, 90, 20);
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("–".into(), |v| format!("{v:.digits$}"))
@@ -102,6 +103,76 @@ fn ellipse_shape(center: Pos2, a: f32, b: f32, theta: f32, fill: Color32) -> Sha
     Shape::convex_polygon(points, fill, Stroke::new(1.0, Color32::from_black_alpha(140)))
 }
 
+/// A scene header's text, laid out: each piece with the rectangle it occupies.
+#[derive(Clone, Debug)]
+pub struct HeaderText {
+    /// The scene's label.
+    pub title: (Rect, std::sync::Arc<egui::Galley>),
+    /// The number lines.
+    pub lines: Vec<(Rect, std::sync::Arc<egui::Galley>)>,
+    /// The fidelity note, if any: beside the title when both fit on one line, else on a line
+    /// of its own below the numbers.
+    pub note: Option<(Rect, std::sync::Arc<egui::Galley>)>,
+}
+
+impl HeaderText {
+    /// Every piece's rectangle (title, lines, note).
+    pub fn boxes(&self) -> Vec<Rect> {
+        let mut b = vec![self.title.0];
+        b.extend(self.lines.iter().map(|l| l.0));
+        b.extend(self.note.as_ref().map(|n| n.0));
+        b
+    }
+}
+
+/// Lay out the text of a scene's header in `header`, so that no two pieces overlap and all
+/// stay inside it: the note goes beside the title when both fit on one line, otherwise on a
+/// line of its own below the numbers. Lines advance by 1.15 (title) and 1.2 (numbers) of their
+/// font size, or their laid-out height if that is more; if they do not fit the header, all text
+/// shrinks in steps of 10 % until they do.
+pub fn header_text(painter: &Painter, header: Rect, info: &FrameInfo) -> HeaderText {
+    let galley = |text: &str, font: FontId, colour: Color32| {
+        painter.layout_no_wrap(text.to_owned(), font, colour)
+    };
+    let place =
+        |g: std::sync::Arc<egui::Galley>, pos: Pos2| (Rect::from_min_size(pos, g.size()), g);
+    let mut k = 1.0_f32;
+    loop {
+        let title_size = k * (0.30 * header.height()).clamp(12.0, 36.0);
+        let body = k * (0.21 * header.height()).clamp(10.0, 26.0);
+        let title_g = galley(&info.label, FontId::proportional(title_size), TEXT);
+        let note_g = info.note.as_ref().map(|n| galley(n, FontId::proportional(0.8 * body), NOTE));
+        let beside =
+            note_g.as_ref().is_none_or(|n| title_g.size().x + body + n.size().x <= header.width());
+        let mut y = header.top();
+        let title = place(title_g, Pos2::new(header.left(), y));
+        y = (y + 1.15 * title_size).max(title.0.bottom());
+        let mut lines = Vec::new();
+        for line in info_lines(info) {
+            let l =
+                place(galley(&line, FontId::monospace(body), MUTED), Pos2::new(header.left(), y));
+            y = (y + 1.2 * body).max(l.0.bottom());
+            lines.push(l);
+        }
+        let note = note_g.map(|g| {
+            if beside {
+                let x = header.right() - g.size().x;
+                place(g, Pos2::new(x, header.top()))
+            } else {
+                let n = place(g, Pos2::new(header.left(), y));
+                y = n.0.bottom();
+                n
+            }
+        });
+        let text = HeaderText { title, lines, note };
+        let widest = text.boxes().iter().map(|b| b.right()).fold(0.0, f32::max);
+        if (y <= header.bottom() && widest <= header.right()) || k < 0.35 {
+            return text;
+        }
+        k -= 0.1;
+    }
+}
+
 /// Paint the headers and the legend of a frame.
 pub fn paint_overlay(
     painter: &Painter,
@@ -110,35 +181,10 @@ pub fn paint_overlay(
     map: &OrientationMap,
 ) {
     for ((frame, _), header) in scenes.iter().zip(&layout.headers) {
-        let title = (0.30 * header.height()).clamp(12.0, 36.0);
-        let body = (0.21 * header.height()).clamp(10.0, 26.0);
-        let mut y = header.top();
-        painter.text(
-            Pos2::new(header.left(), y),
-            Align2::LEFT_TOP,
-            &frame.info.label,
-            FontId::proportional(title),
-            TEXT,
-        );
-        y += 1.15 * title;
-        for line in info_lines(&frame.info) {
-            painter.text(
-                Pos2::new(header.left(), y),
-                Align2::LEFT_TOP,
-                line,
-                FontId::monospace(body),
-                MUTED,
-            );
-            y += 1.2 * body;
-        }
-        if let Some(note) = &frame.info.note {
-            painter.text(
-                header.right_top(),
-                Align2::RIGHT_TOP,
-                note,
-                FontId::proportional(0.8 * body),
-                Color32::from_rgb(170, 90, 20),
-            );
+        let text = header_text(painter, *header, &frame.info);
+        let pieces = std::iter::once(&text.title).chain(&text.lines).chain(&text.note);
+        for (rect, galley) in pieces {
+            painter.galley(rect.min, galley.clone(), TEXT);
         }
     }
     let Some((_, style)) = scenes.first() else { return };

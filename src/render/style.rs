@@ -3,18 +3,7 @@
 use super::colormap::{self, Linear, OrientationMap};
 use crate::measure::frame::ParticleShape;
 
-/// How particles are coloured.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ColourMode {
-    /// By orientation θ mod π (cyclic map).
-    #[default]
-    Orientation,
-    /// By number of contacts (discrete palette).
-    Contacts,
-    /// One neutral colour.
-    None,
-}
+pub use crate::scene::ColourMode;
 
 /// Drawing options of one scene.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -3,6 +3,9 @@
 //! name the key, the value and the allowed range.
 
 pub mod builtin;
+pub mod demo;
 pub mod preset;
+pub mod resolve;
 
-pub use preset::{Preset, PresetError};
+pub use preset::{ColourMode, Preset, PresetError};
+pub use resolve::{UsageError, resolve_preset};

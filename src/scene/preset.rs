@@ -5,6 +5,7 @@
 //! description = "…"
 //! seed = 1
 //! [particles]    count, aspect_ratio, polydispersity, friction
+//! [model]        drag ("as-printed" | "chwang-wu"): how drag and torque depend on particle size
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
 //! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
@@ -23,7 +24,7 @@
 //! Unknown keys and wrong types are rejected by the parser (with line and column); values out of
 //! range by [`Preset::validate`], which names the key, the value and the allowed range.
 
-use crate::core::params::MAX_ASPECT_RATIO;
+use crate::core::params::{DragLaw, MAX_ASPECT_RATIO};
 use crate::core::preparation::{PackingSpec, ScheduleOptions};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
@@ -79,6 +80,21 @@ pub struct ParticlesSection {
 impl Default for ParticlesSection {
     fn default() -> Self {
         ParticlesSection { count: 1000, aspect_ratio: 3.0, polydispersity: 0.5, friction: 0.4 }
+    }
+}
+
+/// `[model]`: choices where the paper's text leaves room (docs/MODEL-NOTES.md).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelSection {
+    /// How drag and torque depend on particle size: "as-printed" (MODEL.md) or "chwang-wu".
+    pub drag: DragLaw,
+}
+
+impl ModelSection {
+    /// Whether every choice is MODEL.md's reading (then the section is not written out).
+    pub fn is_default(&self) -> bool {
+        *self == ModelSection::default()
     }
 }
 
@@ -310,7 +326,7 @@ pub struct OutputSection {
     /// Frame size "WxH".
     pub size: Option<String>,
     /// Colour by "orientation", "contacts" or "none".
-    pub colour: Option<crate::render::ColourMode>,
+    pub colour: Option<ColourMode>,
     /// Draw the force network.
     pub forces: Option<bool>,
     /// Movie frame rate.
@@ -332,6 +348,9 @@ pub struct Preset {
     /// Particles.
     #[serde(default)]
     pub particles: ParticlesSection,
+    /// Model choices where the paper is ambiguous (docs/MODEL-NOTES.md).
+    #[serde(default, skip_serializing_if = "ModelSection::is_default")]
+    pub model: ModelSection,
     /// Contact law.
     #[serde(default)]
     pub contact: ContactSection,
@@ -551,6 +570,7 @@ impl Preset {
             dt_over_t0: self.integrator.dt,
             skin: self.integrator.skin,
             wall_drag_scale: 1.0,
+            drag_law: self.model.drag,
         }
     }
 
@@ -694,4 +714,17 @@ mod tests {
         assert!(parse_size("1281x720").is_err());
         assert!(parse_size("big").is_err());
     }
+}
+
+/// How particles are coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColourMode {
+    /// By orientation θ mod π (cyclic map).
+    #[default]
+    Orientation,
+    /// By number of contacts (discrete palette).
+    Contacts,
+    /// One neutral colour.
+    None,
 }

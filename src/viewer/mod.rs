@@ -5,22 +5,26 @@
 //!
 //! - [`protocol`]: commands, snapshots and the latest-wins slot between UI and workers;
 //! - [`worker`]: the simulation thread (prepare, step, sample, publish);
-//! - `app`: the state ([`ViewerState`]) and the eframe app;
+//! - `state`: what the user set and the simulations ([`ViewerState`]), apart from the window;
+//! - `app`: the eframe app around it, applying every button as one `Action`;
 //! - `panels`: controls and live plots; `canvas`: the scenes (shared renderer through a paint
 //!   callback), pan, zoom and hover; `recorder`: screenshots and movies off the UI thread;
-//!   `test_hook`: the scripted window test (`ARREST_VIEW_TEST`).
+//!   `test_hook` (cargo feature `test-hook`, for tests only): the scripted window test
+//!   (`ARREST_VIEW_TEST`).
 
 mod app;
 mod canvas;
 mod panels;
 pub mod protocol;
 mod recorder;
+mod state;
+#[cfg(feature = "test-hook")]
 mod test_hook;
 pub mod worker;
 
-pub use app::{Differ, Scene, ViewerState};
+pub use state::{Differ, Scene, ViewerState};
 
-use crate::cli::UsageError;
+use crate::scene::UsageError;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -65,7 +69,10 @@ pub fn run(options: ViewOptions) -> Result<()> {
     if !has_display() {
         return Err(no_window("no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"));
     }
+    #[cfg(feature = "test-hook")]
     let test = test_hook::TestHook::from_env();
+    #[cfg(not(feature = "test-hook"))]
+    let test: Option<app::TestHook> = None;
     let mut wgpu_options = eframe::egui_wgpu::WgpuConfiguration::default();
     if std::env::var_os("ARREST_VIEW_NO_VSYNC").is_some() {
         // Frame-rate measurements: present as fast as frames are made.

@@ -4,22 +4,26 @@
 //! readout. Each `_ui` function draws and turns user input into commands; state lives in
 //! [`ViewerState`].
 
-use super::app::{COMPARISON, Differ, Scene, ViewerState};
 use super::canvas::Hover;
 use super::protocol::{Command, History, Snapshot, WorkerStatus};
+use super::state::{COMPARISON, Differ, Scene, ViewerState};
 use crate::render::ColourMode;
 use crate::scene::builtin::BUILTIN;
 use crate::scene::preset::PreparationKind;
 use egui::{Color32, RichText};
 use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
 
-/// Things the app does on the controls' behalf (they need UI-side resources).
+/// The buttons the app carries out on the controls' (or the test script's) behalf: they need
+/// UI-side resources (the recorder thread) or affect every simulation at once.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Action {
-    /// Save a PNG of the scenes.
+    /// "screenshot (PNG)": save a PNG of the scenes.
     Screenshot,
-    /// Start or stop the MP4.
+    /// "record MP4" / "stop MP4".
     ToggleMovie,
+    /// "record to .rrd" / "stop .rrd" (a build without `rrd` has no such button).
+    #[cfg_attr(not(feature = "rrd"), allow(dead_code))]
+    ToggleRrd,
 }
 
 /// Per-cycle values are drawn as markers up to this many cycles, as a line beyond.
@@ -223,7 +227,7 @@ pub fn controls_ui(ui: &mut egui::Ui, state: &mut ViewerState, movie: bool) -> V
     {
         let rec = state.sims.iter().any(|s| s.latest.as_ref().is_some_and(|l| l.recording_rrd));
         if ui.button(if rec { "stop .rrd" } else { "record to .rrd" }).clicked() {
-            state.toggle_rrd();
+            actions.push(Action::ToggleRrd);
         }
     }
     ui.separator();

@@ -2,7 +2,7 @@
 //! the worker publishes back, and the latest-wins slot that carries them (the UI takes the newest
 //! snapshot when it draws; older ones are dropped, so nothing queues up and neither side waits).
 //!
-//! No egui here: the protocol is tested without a window (`tests/viewer_protocol.rs`).
+//! No egui here: the protocol is tested without a window (`tests/it/viewer_protocol.rs`).
 
 use crate::measure::frame::FrameSnapshot;
 use crate::measure::relaxation::Relaxation;

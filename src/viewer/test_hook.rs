@@ -10,9 +10,10 @@
 //! (pause the simulations first), `ARREST_VIEW_TEST_MEASURE_AFTER` (seconds to wait first).
 //! Not for users: nothing in the UI refers to it.
 
-use super::app::ViewerState;
 use super::canvas::{Hover, View};
+use super::panels::Action;
 use super::protocol::{Command, WorkerStatus};
+use super::state::ViewerState;
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::path::PathBuf;
@@ -34,17 +35,6 @@ const MOVIE_FRAMES: u64 = 60;
 const MOVIE_WAIT: Duration = Duration::from_secs(60);
 /// The script gives up after this long.
 const TIMEOUT: Duration = Duration::from_secs(900);
-
-/// What the script asks the app to do (through the same paths as the buttons).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Request {
-    /// The "screenshot (PNG)" button (off-screen renderer, recorder thread).
-    Screenshot,
-    /// The "record to .rrd" button.
-    ToggleRrd,
-    /// The "record MP4" / "stop MP4" button.
-    ToggleMovie,
-}
 
 #[derive(Debug)]
 enum Phase {
@@ -129,7 +119,7 @@ impl TestHook {
         state: &mut ViewerState,
         hover: Option<&Hover>,
         view: &View,
-    ) -> Vec<Request> {
+    ) -> Vec<Action> {
         let mut requests = Vec::new();
         self.frame += 1;
         // The first hover readout (Xvfb's pointer rests at the screen centre, over the scenes).
@@ -177,8 +167,8 @@ impl TestHook {
                     self.report.insert("frames_between".into(), json!(self.frame - *from_frame));
                     let sent = state.sims.iter().map(|s| s.received).collect();
                     state.set_strain_amplitude(0, TEST_STRAIN_AMPLITUDE);
-                    requests.push(Request::Screenshot);
-                    requests.push(Request::ToggleRrd);
+                    requests.push(Action::Screenshot);
+                    requests.push(Action::ToggleRrd);
                     let n = state.sims.len();
                     self.phase = Phase::Change { sent, snapshots: vec![0; n], seen: vec![None; n] };
                 }
@@ -264,14 +254,14 @@ impl TestHook {
                     self.report.insert("cpu_ms_median".into(), json!(1e3 * median(&mut cp)));
                     self.report.insert("steps_after_measure".into(), json!(Self::steps(state)));
                     // The movie after the timing: its off-screen frames share the cores.
-                    requests.push(Request::ToggleMovie);
+                    requests.push(Action::ToggleMovie);
                     self.phase = Phase::Movie { frames: 0 };
                 }
             }
             Phase::Movie { frames } => {
                 *frames += 1;
                 if *frames >= MOVIE_FRAMES {
-                    requests.push(Request::ToggleMovie);
+                    requests.push(Action::ToggleMovie);
                     self.phase = Phase::Gestures { step: 0 };
                 }
             }

@@ -1,5 +1,5 @@
 //! The simulation worker: one background thread per simulation that prepares a packing, steps
-//! it, samples the measurements on `arrest run`'s schedule ([`SampleSchedule`]: the phase grid of
+//! it, samples the measurements with `arrest run`'s driver ([`Sampler`]: the phase grid of
 //! an oscillation, accumulated strain under steady shear), and publishes
 //! [`Snapshot`]s into a latest-wins [`Slot`], calling the repaint hook after each. Commands come
 //! in over a channel and are applied between steps; parameter changes go through the core's
@@ -11,16 +11,13 @@
 use super::protocol::{
     Command, History, LiveParams, ParticleExtras, Slot, Snapshot, Speed, WorkerStatus,
 };
-use crate::core::System;
 use crate::core::preparation::Progress as PrepProgress;
-use crate::core::system::LiveChange;
-use crate::headless::outputs::{fidelity_note, frame_info};
-use crate::headless::run::prepare;
-use crate::measure::cycle::{CycleSample, cycle_averages};
+use crate::core::{Evaluated, LiveChange, System};
+use crate::driver::{CycleRecord, Observer, Sampler, fidelity_note, frame_info};
+use crate::io::prepared::prepare;
 use crate::measure::frame::{CaptureOptions, FrameSnapshot};
 use crate::measure::instant::{self, Sample, Window};
 use crate::measure::relaxation::{Relaxation, fit_exponential};
-use crate::measure::schedule::{CycleBuffer, SampleSchedule};
 use crate::scene::Preset;
 use crate::scene::preset::PreparationKind;
 use anyhow::{Context, Result, anyhow};
@@ -146,6 +143,8 @@ impl Drop for WorkerHandle {
 /// such as lavapipe draw on the same cores, and an idle-class thread is preempted at once when
 /// a UI or rasterizer thread wakes (a positive nice value only lowers its share, and a waking
 /// thread may still wait out the worker's time slice). Falls back to nice 10.
+// Two libc calls on the calling thread only; no memory is shared.
+#[allow(unsafe_code)]
 fn lower_priority() {
     #[cfg(target_os = "linux")]
     {
@@ -178,40 +177,69 @@ fn lower_priority() {
     }
 }
 
-/// Sampling on the headless run's schedule ([`SampleSchedule`]), with the cycle in progress.
-#[derive(Debug)]
-struct Sampler {
-    schedule: SampleSchedule,
-    /// Index of the next sample on the schedule.
-    next: u64,
-    /// The cycle in progress (oscillatory drives).
-    cycle: Option<CycleBuffer>,
+/// The viewer's observer of the shared sampler: the plot history, the relaxation fit of the
+/// cycle-averaged S2, the last sample (for the overlay), and the optional Rerun recording.
+struct HistoryObserver<'a> {
+    preset: &'a Preset,
+    label: &'a str,
+    history: &'a mut Arc<History>,
+    relaxation: &'a mut Option<Relaxation>,
+    last_sample: &'a mut Option<Sample>,
     /// Frames logged to the recording every 0.1 of accumulated strain.
     #[cfg_attr(not(feature = "rrd"), allow(dead_code))]
-    next_rrd_frame: f64,
+    next_rrd_frame: &'a mut f64,
+    #[cfg(feature = "rrd")]
+    rrd: &'a Option<(crate::io::rrd::RrdRecorder, String)>,
+    #[cfg(feature = "rrd")]
+    map: &'a crate::render::colormap::OrientationMap,
 }
 
-impl Sampler {
-    /// The schedule of `system`'s drive, starting at its current state.
-    fn new(preset: &Preset, system: &System) -> Sampler {
-        let m = &preset.measure;
-        let schedule =
-            SampleSchedule::new(&system.drive().drive, m.samples_per_cycle as u64, m.sample_every);
-        Sampler {
-            schedule,
-            next: schedule.first_index(system),
-            cycle: schedule.samples_per_cycle().map(CycleBuffer::new),
-            next_rrd_frame: system.accumulated_strain(),
+impl Observer for HistoryObserver<'_> {
+    fn sample(&mut self, system: Evaluated<'_>, _index: u64, s: &Sample) -> Result<()> {
+        let h = Arc::make_mut(self.history);
+        h.accumulated_strain.push(s.accumulated_strain);
+        h.strain.push(s.strain);
+        h.nematic_order.push(s.nematic_order);
+        h.mean_angle_deg.push(s.mean_angle_deg);
+        h.packing_fraction.push(s.packing_fraction);
+        h.contact_number.push(s.contact_number);
+        h.stress_ratio.push(s.shear_stress / crate::core::units::PRESSURE);
+        if h.len() > HISTORY_CAP {
+            thin(h);
         }
+        #[cfg(feature = "rrd")]
+        if let Some((r, prefix)) = self.rrd {
+            r.log_sample(prefix, s)?;
+            if s.accumulated_strain + 1e-12 >= *self.next_rrd_frame {
+                *self.next_rrd_frame = s.accumulated_strain + 0.1;
+                let style = crate::render::SceneStyle::default();
+                let info = frame_info(self.preset, self.label, &system, s);
+                let f = FrameSnapshot::capture(system, CaptureOptions::default(), info);
+                r.log_frame(prefix, s, &f, |k| style.srgb_of(&f.particles[k], self.map))?;
+            }
+        }
+        #[cfg(not(feature = "rrd"))]
+        let _ = (system, self.preset, self.label);
+        *self.last_sample = Some(*s);
+        Ok(())
     }
 
-    /// The drive changed (γ0 or J'): the schedule depends only on the kind of drive, which a
-    /// live change keeps, and phase and accumulated strain are continuous, so it continues; the
-    /// cycle in progress mixes two drives and is dropped.
-    fn drive_changed(&mut self) {
-        if let Some(c) = &mut self.cycle {
-            c.clear();
+    fn cycle(&mut self, r: &CycleRecord<'_>) -> Result<()> {
+        let (s, c) = (r.at, &r.averages);
+        let h = Arc::make_mut(self.history);
+        h.cycle_nematic_order.push([s.accumulated_strain, c.nematic_order]);
+        h.cycle_mean_angle.push([s.accumulated_strain, c.mean_angle_deg]);
+        #[cfg(feature = "rrd")]
+        if let Some((rec, prefix)) = self.rrd {
+            rec.log_cycle(prefix, s.step, s.time, s.accumulated_strain, c)?;
         }
+        if h.cycle_nematic_order.len() >= MIN_FIT_CYCLES {
+            let (x, y): (Vec<f64>, Vec<f64>) =
+                h.cycle_nematic_order.iter().map(|p| (p[0], p[1])).unzip();
+            let fit = fit_exponential(&x, &y);
+            *self.relaxation = fit.resolved.then_some(fit);
+        }
+        Ok(())
     }
 }
 
@@ -236,6 +264,8 @@ struct Worker {
     status: WorkerStatus,
     /// None until a system is set up.
     sampler: Option<Sampler>,
+    /// The accumulated strain of the next frame logged to the recording.
+    next_rrd_frame: f64,
     last_sample: Option<Sample>,
     history: Arc<History>,
     relaxation: Option<Relaxation>,
@@ -295,6 +325,7 @@ impl Worker {
             seq: 0,
             status: WorkerStatus::Preparing { label: "starting".into(), fraction: 0.0 },
             sampler: None,
+            next_rrd_frame: 0.0,
             last_sample: None,
             history: Arc::new(History::default()),
             relaxation: None,
@@ -559,8 +590,9 @@ impl Worker {
         if let Some(system) = &mut self.system {
             system.set_live(change).context("applying the live parameters")?;
             self.sampler = Some(Sampler::new(&self.preset, system));
+            self.next_rrd_frame = system.accumulated_strain();
         }
-        let per_cycle = self.sampler.as_ref().and_then(|s| s.schedule.samples_per_cycle());
+        let per_cycle = self.sampler.as_ref().and_then(|s| s.schedule().samples_per_cycle());
         self.history = Arc::new(History {
             samples_per_cycle: per_cycle.unwrap_or(0) as usize,
             ..Default::default()
@@ -639,54 +671,19 @@ impl Worker {
         let (Some(system), Some(sampler)) = (&mut self.system, &mut self.sampler) else {
             return Ok(());
         };
-        while sampler.schedule.due(system, sampler.next) {
-            let k = sampler.next;
-            sampler.next += 1;
-            let window = Window::new(system, self.preset.measure.wall_exclusion);
-            let s = instant::sample(system, &window, self.preset.measure.measure_set());
-            let h = Arc::make_mut(&mut self.history);
-            h.accumulated_strain.push(s.accumulated_strain);
-            h.strain.push(s.strain);
-            h.nematic_order.push(s.nematic_order);
-            h.mean_angle_deg.push(s.mean_angle_deg);
-            h.packing_fraction.push(s.packing_fraction);
-            h.contact_number.push(s.contact_number);
-            h.stress_ratio.push(s.shear_stress / crate::core::units::PRESSURE);
-            if h.len() > HISTORY_CAP {
-                thin(h);
-            }
+        let mut observer = HistoryObserver {
+            preset: &self.preset,
+            label: &self.label,
+            history: &mut self.history,
+            relaxation: &mut self.relaxation,
+            last_sample: &mut self.last_sample,
+            next_rrd_frame: &mut self.next_rrd_frame,
             #[cfg(feature = "rrd")]
-            if let Some((r, prefix)) = &self.rrd {
-                r.log_sample(prefix, &s)?;
-                if s.accumulated_strain + 1e-12 >= sampler.next_rrd_frame {
-                    sampler.next_rrd_frame = s.accumulated_strain + 0.1;
-                    let style = crate::render::SceneStyle::default();
-                    let info = frame_info(&self.preset, &self.label, system, &s);
-                    let f = FrameSnapshot::capture(system, CaptureOptions::default(), info);
-                    r.log_frame(prefix, &s, &f, |k| style.srgb_of(&f.particles[k], &self.map))?;
-                }
-            }
-            if let Some(buffer) = &mut sampler.cycle
-                && let Some(samples) = buffer.push(k, CycleSample::of(&s))
-            {
-                let drive = system.drive().drive;
-                let amplitude = drive.parameters().0.unwrap_or(0.0);
-                let c = cycle_averages(samples, drive.shear_rate_amplitude(), amplitude);
-                h.cycle_nematic_order.push([s.accumulated_strain, c.nematic_order]);
-                h.cycle_mean_angle.push([s.accumulated_strain, c.mean_angle_deg]);
-                #[cfg(feature = "rrd")]
-                if let Some((r, prefix)) = &self.rrd {
-                    r.log_cycle(prefix, s.step, s.time, s.accumulated_strain, &c)?;
-                }
-                if h.cycle_nematic_order.len() >= MIN_FIT_CYCLES {
-                    let (x, y): (Vec<f64>, Vec<f64>) =
-                        h.cycle_nematic_order.iter().map(|p| (p[0], p[1])).unzip();
-                    let fit = fit_exponential(&x, &y);
-                    self.relaxation = fit.resolved.then_some(fit);
-                }
-            }
-            self.last_sample = Some(s);
-        }
+            rrd: &self.rrd,
+            #[cfg(feature = "rrd")]
+            map: &self.map,
+        };
+        sampler.take_due(system, None, &mut [&mut observer])?;
         Ok(())
     }
 
@@ -731,17 +728,18 @@ impl Worker {
                 self.steps_per_sec = now.saturating_sub(s0) as f64 / dt;
                 self.rate_clock = (Instant::now(), now);
             }
+            let ev = system.evaluated();
             let sample = self.last_sample.unwrap_or_else(|| {
-                let w = Window::new(system, self.preset.measure.wall_exclusion);
-                instant::sample(system, &w, self.preset.measure.measure_set())
+                let w = Window::new(&ev, self.preset.measure.wall_exclusion);
+                instant::sample(ev, &w, self.preset.measure.measure_set())
             });
             // The parameters as the system has them: a change shows once it has reached it.
-            let info = frame_info(&self.preset, &self.label, system, &sample);
+            let info = frame_info(&self.preset, &self.label, &ev, &sample);
             let options = CaptureOptions { contacts: true, forces: self.forces };
-            let frame = FrameSnapshot::capture(system, options, info);
-            let b = system.minor_semi_axes().to_vec();
-            let mut max_overlap = vec![0.0f32; system.n_total()];
-            for c in system.contacts() {
+            let frame = FrameSnapshot::capture(ev, options, info);
+            let b = ev.minor_semi_axes();
+            let mut max_overlap = vec![0.0f32; ev.n_total()];
+            for c in ev.contacts() {
                 let r = (c.overlap / (b[c.i] + b[c.j])) as f32;
                 max_overlap[c.i] = max_overlap[c.i].max(r);
                 max_overlap[c.j] = max_overlap[c.j].max(r);

@@ -2,12 +2,11 @@
 //! without rattlers, S2, θ_{e·ŷ} and the contact stress on a hexagonal patch of discs and on
 //! separated ellipses; and the fluid profile against the wall velocities.
 
-mod common;
+use crate::common::*;
 use arrest::core::{Drive, Particle, System, WallRow, WallsSpec};
 use arrest::measure::instant::{
     Window, contact_number, orientation, packing_fraction, stress, window_particles,
 };
-use common::*;
 use std::f64::consts::PI;
 
 const R: f64 = 0.5;
@@ -53,12 +52,12 @@ fn patch() -> (System, Vec<(usize, usize)>) {
 fn hexagonal_patch_has_the_contacts_it_was_built_with() {
     let (mut s, edges) = patch();
     let mut found: Vec<(usize, usize)> =
-        s.contacts().map(|c| (c.i.min(c.j), c.i.max(c.j))).collect();
+        s.evaluated().contacts().map(|c| (c.i.min(c.j), c.i.max(c.j))).collect();
     found.sort();
     let mut expected = edges.clone();
     expected.sort();
     assert_eq!(found, expected, "the patch's contact list");
-    for c in s.contacts() {
+    for c in s.evaluated().contacts() {
         assert!((c.overlap - (2.0 * R - S)).abs() < 1e-9, "overlap {}", c.overlap);
     }
 }
@@ -67,14 +66,14 @@ fn hexagonal_patch_has_the_contacts_it_was_built_with() {
 fn contact_number_with_and_without_rattlers() {
     let (mut s, edges) = patch();
     let all: Vec<usize> = (0..10).collect();
-    let (z, z_nr) = contact_number(&mut s, &all);
+    let (z, z_nr) = contact_number(s.evaluated(), &all);
     // Z = 2 N_c / N over all ten discs.
     assert!((z - 2.0 * edges.len() as f64 / 10.0).abs() < 1e-12, "Z = {z}");
     // Rattlers: 9 (none), 8 (one), then 7 (three, two once 8 is gone). Left: the centre with 6
     // and the ring with 3 each.
     assert!((z_nr - (6.0 + 6.0 * 3.0) / 7.0).abs() < 1e-12, "Z without rattlers = {z_nr}");
     // Over a subset: the centre alone has 6.
-    let (z0, _) = contact_number(&mut s, &[0]);
+    let (z0, _) = contact_number(s.evaluated(), &[0]);
     assert_eq!(z0, 6.0);
 }
 
@@ -95,7 +94,7 @@ fn packing_fraction_counts_centres_inside_the_window() {
 fn contact_stress_of_the_patch_is_the_lattice_sum() {
     let (mut s, edges) = patch();
     let window = Window { y_lo: 0.0, y_hi: 20.0, width: s.lx() };
-    let st = stress(&mut s, &window);
+    let st = stress(s.evaluated(), &window);
     // Every contact: f = k_n δ n along the centre line, r = r_i − r_j of length S, so
     // f^k r^l = k_n δ S n^k n^l; sum the lattice directions by hand.
     let kn = s.derived().normal_stiffness;
@@ -184,11 +183,11 @@ fn fluid_profile_meets_the_walls_at_the_wall_lines() {
         Drive::Steady { viscous_number: j },
     )
     .unwrap();
-    assert_eq!(s.contacts().count(), 0, "the free ellipses touch nothing");
+    assert_eq!(s.evaluated().contacts().count(), 0, "the free ellipses touch nothing");
     let gamma_dot = s.shear_rate();
     assert!(gamma_dot > 0.0);
     let q: Vec<(f64, f64)> = s.positions()[..2].iter().map(|p| (p.x, p.y)).collect();
-    let v = s.velocities().to_vec();
+    let v = s.evaluated().velocities().to_vec();
     let slope = (v[1].x - v[0].x) / (q[1].1 - q[0].1);
     assert!((slope - gamma_dot).abs() < 1e-12 * gamma_dot, "bulk rate {slope} vs γ̇ {gamma_dot}");
     let at = |y: f64| v[0].x + slope * (y - q[0].1);

@@ -3,13 +3,13 @@
 //! checked by ffprobe, and a `.rrd` read back by the official Rerun SDK (`./setup.sh` installs
 //! `rerun-sdk==0.36.3` into `.venv`) whose values match `timeseries.csv`.
 //!
-//! Regenerate the golden images with `ARREST_BLESS=1 cargo test --release --test outputs`.
+//! Regenerate the golden images with `ARREST_BLESS=1 cargo test --release --test it outputs::`.
 #![cfg(all(feature = "render", feature = "rrd"))]
 
 use arrest::io::png::{read_png, write_png};
 use arrest::measure::frame::{FrameInfo, FrameSnapshot, ParticleShape};
 use arrest::render::colormap::OrientationMap;
-use arrest::render::overlay::layout;
+use arrest::render::overlay::{header_text, layout};
 use arrest::render::{ColourMode, Offscreen, SceneStyle};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -98,6 +98,74 @@ fn pixel_at(pixels: &[u8], frame: &FrameSnapshot, x: f32, y: f32) -> [u8; 3] {
     let py = v.y + (1.0 - (y - frame.y_range[0]) / (frame.y_range[1] - frame.y_range[0])) * v.h;
     let i = 4 * (py as usize * SIZE[0] as usize + px as usize);
     [pixels[i], pixels[i + 1], pixels[i + 2]]
+}
+
+/// Whether two rectangles overlap in an area (touching edges do not count).
+fn overlap(a: egui::Rect, b: egui::Rect) -> bool {
+    let i = a.intersect(b);
+    i.width() > 0.0 && i.height() > 0.0
+}
+
+#[test]
+fn overlay_text_never_overlaps_and_stays_in_its_header() {
+    // The demo's two scenes with their labels and fidelity note, at the demo's frame size and
+    // smaller ones: the title, the number lines and the note are laid out by the same function
+    // the renderer paints with, and no two of them overlap, within a header or across.
+    let presets = arrest::scene::demo::demo_presets(&[]).unwrap();
+    let note = arrest::driver::fidelity_note(&presets[0]);
+    assert!(note.is_some(), "the demo is below the paper's settings and says so");
+    let ctx = egui::Context::default();
+    let mut checked = 0;
+    let _ = ctx.run_ui(egui::RawInput::default(), |ui| {
+        let painter = ui.ctx().layer_painter(egui::LayerId::background());
+        for size in [[1280.0, 720.0], [1920.0, 1080.0], [960.0, 540.0], [640.0, 360.0]] {
+            let frames: Vec<FrameSnapshot> = arrest::scene::demo::SCENES
+                .iter()
+                .map(|(_, label, friction)| {
+                    let mut f = golden_frame();
+                    f.info = FrameInfo {
+                        label: label.to_string(),
+                        strain_amplitude: Some(0.316),
+                        friction: *friction,
+                        viscous_number: Some(0.0123),
+                        accumulated_strain: 123.45,
+                        nematic_order: 0.812,
+                        packing_fraction: 0.823,
+                        contact_number: 4.56,
+                        mean_angle_deg: -45.3,
+                        note: note.clone(),
+                    };
+                    f
+                })
+                .collect();
+            let refs: Vec<&FrameSnapshot> = frames.iter().collect();
+            let lay = layout(size, &refs);
+            let mut all = Vec::new();
+            for (f, header) in frames.iter().zip(&lay.headers) {
+                let text = header_text(&painter, *header, &f.info);
+                assert!(text.note.is_some());
+                for b in text.boxes() {
+                    assert!(
+                        header.expand(0.5).contains_rect(b),
+                        "{size:?}: text box {b:?} leaves its header {header:?}"
+                    );
+                    all.push(b);
+                }
+            }
+            for i in 0..all.len() {
+                for j in i + 1..all.len() {
+                    assert!(
+                        !overlap(all[i], all[j]),
+                        "{size:?}: {:?} overlaps {:?}",
+                        all[i],
+                        all[j]
+                    );
+                }
+            }
+            checked += 1;
+        }
+    });
+    assert_eq!(checked, 4);
 }
 
 #[test]

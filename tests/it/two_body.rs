@@ -1,12 +1,11 @@
 //! docs/MODEL.md checks 3, 4 (antisymmetry, periodic images) and 5: two ellipses pushed together,
 //! the contact solver's symmetries, and Coulomb friction.
 
-mod common;
+use crate::common::*;
 use arrest::core::geometry::Ellipse;
 use arrest::core::geometry::narrow_phase::{PairWarmStart, contact_ellipses};
 use arrest::core::rng::Rng;
 use arrest::core::{Dof, Drive, Particle, System, WallRow, WallsSpec};
-use common::*;
 
 /// Push particles 0 and 1 together with ±F along the unit vector (ux, uy) from 0 to 1, and check
 /// the overlap δ(t) = (F/k_n)(1 − e^{−k_n (μ_0 + μ_1) t}) (μ the mobilities along the line) and the
@@ -28,7 +27,7 @@ fn pushed_pair(
         Dof { x: -force * u.0, y: -force * u.1, theta: 0.0 },
     ]))
     .unwrap();
-    let overlap = |s: &mut System| s.contacts().map(|c| c.overlap).sum::<f64>();
+    let overlap = |s: &mut System| s.evaluated().contacts().map(|c| c.overlap).sum::<f64>();
     for target in [0.5, 1.0, 3.0] {
         while s.time() * rate < target {
             s.step().unwrap();
@@ -139,8 +138,8 @@ fn periodic_image_pairs_match_interior_pairs() {
     };
     let mut inside = make(5.0);
     let mut across = make(11.5);
-    let fi = inside.contact_forces();
-    let fa = across.contact_forces();
+    let fi = inside.evaluated().contact_forces();
+    let fa = across.evaluated().contact_forces();
     assert!(fi[0].x.abs() > 1e-3, "the pair must be in contact");
     for k in 0..2 {
         assert!((fi[k].x - fa[k].x).abs() < 1e-9 && (fi[k].y - fa[k].y).abs() < 1e-9);
@@ -172,7 +171,7 @@ fn disc_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)) {
     while s.time() < 100.0 * relax {
         s.step().unwrap();
     }
-    let c: Vec<_> = s.contacts().collect();
+    let c: Vec<_> = s.evaluated().contacts().collect();
     assert_eq!(c.len(), 1);
     let c = c[0];
     // Force on the disc from the wall, whichever index order the pair has.
@@ -182,7 +181,7 @@ fn disc_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)) {
     let ft = -fx * ny + fy * nx;
     let cap = friction * kn * c.overlap;
     // Slip: velocity of the disc's material point at the contact, along t (the wall is at rest).
-    let v = s.velocities()[0];
+    let v = s.evaluated().velocities()[0];
     let q = s.positions()[0];
     let (lx_, ly_) = (c.point.0 - q.x, c.point.1 - q.y);
     let (vx, vy) = (v.x - v.theta * ly_, v.y + v.theta * lx_);
@@ -238,7 +237,7 @@ fn ellipse_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)
     while s.time() < 100.0 * relax {
         s.step().unwrap();
     }
-    let c: Vec<_> = s.contacts().collect();
+    let c: Vec<_> = s.evaluated().contacts().collect();
     assert_eq!(c.len(), 1);
     let c = c[0];
     let sign = if c.i == 0 { 1.0 } else { -1.0 };
@@ -246,7 +245,7 @@ fn ellipse_on_wall(friction: f64, tangential: f64) -> (f64, f64, f64, (f64, f64)
     let (nx, ny) = (sign * c.normal.0, sign * c.normal.1);
     let ft = -fx * ny + fy * nx;
     let cap = friction * kn * c.overlap;
-    let v = s.velocities()[0];
+    let v = s.evaluated().velocities()[0];
     let q = s.positions()[0];
     let (px, py) = (c.point.0 - q.x, c.point.1 - q.y);
     let (vx, vy) = (v.x - v.theta * py, v.y + v.theta * px);

@@ -2,10 +2,9 @@
 //! pair, the sense of rotation of an off-centre push, and the normal force's lever arm, which is
 //! what turns frictionless ellipses.
 
-mod common;
+use crate::common::*;
 use arrest::core::rng::Rng;
 use arrest::core::{Dof, Drive, System};
-use common::*;
 
 /// Two overlapping ellipses at random poses; returns the system (already evaluated).
 fn random_pair(rng: &mut Rng, friction: f64) -> Option<System> {
@@ -20,7 +19,7 @@ fn random_pair(rng: &mut Rng, friction: f64) -> Option<System> {
     let p0 = ellipse(10.0, 10.0, t0, a0, alpha);
     let p1 = ellipse(10.0 + dist * dir.cos(), 10.0 + dist * dir.sin(), t1, a1, alpha);
     let mut s = free_system(params(alpha, 1e3, friction, 0.05), 40.0, &[p0, p1], Drive::None);
-    let n_contacts = s.contacts().count();
+    let n_contacts = s.evaluated().contacts().count();
     (n_contacts == 1).then_some(s)
 }
 
@@ -47,12 +46,12 @@ fn pair_torques_balance_the_moment_of_the_contact_force() {
                 }
             }
         }
-        let contacts: Vec<_> = s.contacts().collect();
+        let contacts: Vec<_> = s.evaluated().contacts().collect();
         if contacts.len() != 1 {
             continue;
         }
         let c = contacts[0];
-        let f = s.contact_forces();
+        let f = s.evaluated().contact_forces();
         // r_j − r_i through the image is c.r; the moment of f (on i) about r_j: (r_i − r_j) × f.
         let (rx, ry) = (-c.r.0, -c.r.1);
         let moment = rx * c.force.1 - ry * c.force.0;
@@ -85,8 +84,8 @@ fn an_off_centre_push_turns_a_frictionless_ellipse_the_right_way() {
     let e = ellipse(10.0, 10.0, 0.0, a, alpha);
     let pusher = ellipse(10.0 + x_off, 10.0 + y_top + small / alpha - 2e-3, 0.0, small, alpha);
     let mut s = free_system(params(alpha, 1e3, 0.0, 0.05), 40.0, &[e, pusher], Drive::None);
-    let f = s.contact_forces();
-    let c: Vec<_> = s.contacts().collect();
+    let f = s.evaluated().contact_forces();
+    let c: Vec<_> = s.evaluated().contacts().collect();
     assert_eq!(c.len(), 1);
     let c = c[0];
     // Force on the big ellipse (particle 0) points downwards.
@@ -112,9 +111,9 @@ fn the_normal_force_has_a_lever_arm_on_an_ellipse() {
     let mut seen = 0;
     for _ in 0..200 {
         let Some(mut s) = random_pair(&mut rng, 0.0) else { continue };
-        let c: Vec<_> = s.contacts().collect();
+        let c: Vec<_> = s.evaluated().contacts().collect();
         let c = c[0];
-        let f = s.contact_forces();
+        let f = s.evaluated().contact_forces();
         let a_i = s.major_semi_axes()[c.i];
         let fmag = c.force.0.hypot(c.force.1);
         // Frictionless: the force is along the normal.

@@ -5,7 +5,7 @@
 //! scroll, drag and double click zoom, pan and reset the view. Fails where `xvfb-run` is not
 //! installed (`./setup.sh` installs it), unless `ARREST_SKIP_WINDOW_TEST=1` says to skip it.
 //! Prints the measured frame rate.
-#![cfg(feature = "gui")]
+#![cfg(feature = "test-hook")]
 
 use std::path::PathBuf;
 use std::process::Command;

@@ -7,12 +7,13 @@
 //! μp = 0.4, oscillatory γ0 = 0.1 at J' = 0.1), each over the same number of steps: stability is
 //! a property of the step, so a fixed step count tests it equally at every stiffness.
 
-mod common;
+use crate::common::*;
 use arrest::core::preparation::{self, PackingSpec, ScheduleOptions};
 use arrest::core::stability::stability;
-use arrest::core::{CoreError, Drive, Guards, Integrator, ModelParams, Particle, System};
+use arrest::core::{
+    CoreError, Drive, Guards, Integrator, ModelParams, Particle, StepFailureKind, System,
+};
 use arrest::measure::instant::{MeasureSet, Window, sample};
-use common::*;
 use std::f64::consts::FRAC_PI_2;
 
 /// Stable cases keep every overlap below this δn/d: stricter than `arrest run`'s default guard
@@ -55,7 +56,7 @@ fn run_case(label: &str, case: Case, steps: u64) -> f64 {
     // σ_yy ≈ P at the wall: the settled packing holds the top wall, Σ F_y = P L_x. docs/MODEL.md's
     // settling criterion is a rate per t0, and t0 ∝ 1/k_n: at k_n/P = 10⁶ it is met while the
     // wall still creeps, drag-limited, with the force off by up to ~20 %.
-    let (_, top) = s.wall_forces();
+    let (_, top) = s.evaluated().wall_forces();
     let tolerance = if case.stiffness <= 3e4 { 0.02 } else { 0.3 };
     assert!(
         (top.1 - s.lx()).abs() < tolerance * s.lx(),
@@ -77,7 +78,7 @@ fn run_case(label: &str, case: Case, steps: u64) -> f64 {
         s.step().unwrap_or_else(|e| panic!("{label}: step {k}: {e}"));
         worst = worst.max(s.max_overlap_ratio());
         if k % (steps / 4) == 0 || k + 1 == steps {
-            let m = sample(&mut s, &window, MeasureSet::ALL);
+            let m = sample(s.evaluated(), &window, MeasureSet::ALL);
             for (name, v) in [
                 ("φ", m.packing_fraction),
                 ("Z", m.contact_number),
@@ -138,8 +139,10 @@ fn very_soft_contacts_trip_a_fixed_guard_but_run_under_the_default_one() {
         .expect("preparation");
     s.set_guards(Guards { max_overlap_ratio: Some(MAX_OVERLAP), gap_range: None }).unwrap();
     match s.step() {
-        Err(CoreError::Numerical(msg)) => {
-            assert!(msg.contains("step 1") && msg.contains("overlap"), "{msg}")
+        Err(CoreError::Step(f)) => {
+            assert_eq!(f.step, 1, "{f}");
+            assert!(matches!(f.kind, StepFailureKind::Overlap { .. }), "{f}");
+            assert!(f.to_string().contains("step 1") && f.to_string().contains("overlap"), "{f}")
         }
         other => panic!("expected the overlap guard, got {other:?}"),
     }
@@ -248,16 +251,17 @@ fn nested_near_overlaps_are_refused_by_the_guard() {
                 );
                 s.set_params(ModelParams { integrator, ..s.params().clone() }).unwrap();
                 if measured {
-                    assert_eq!(s.contacts().count(), 1, "{label}");
+                    assert_eq!(s.evaluated().contacts().count(), 1, "{label}");
                 }
                 let before = s.to_state();
                 match s.step() {
-                    Err(CoreError::Numerical(msg)) => {
-                        assert!(
-                            msg.contains("particles 0 and 1") && msg.contains("overlap"),
-                            "{label}: {msg}"
-                        );
-                        assert!(msg.starts_with("step 1 "), "{label}: {msg}");
+                    Err(CoreError::Step(f)) => {
+                        let (i, j) = match f.kind {
+                            StepFailureKind::Overlap { i, j, .. } => (i, j),
+                            _ => panic!("{label}: expected an overlap, got {f}"),
+                        };
+                        assert_eq!((i, j, f.step), (0, 1, 1), "{label}: {f}");
+                        assert!(f.to_string().starts_with("step 1 "), "{label}: {f}");
                     }
                     other => panic!("{label}: expected the overlap guard, got {other:?}"),
                 }
@@ -297,7 +301,7 @@ fn time_steps_just_below_and_far_beyond_the_estimated_limit() {
     s.set_drive(Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 }).unwrap();
     // (The overlap guard is armed at MAX_OVERLAP, so running through means no overlap beyond it.)
     s.run(STEPS).expect("stable just below the limit");
-    // Just above it `arrest run` refuses (tests/run_command.rs); the estimate is conservative,
+    // Just above it `arrest run` refuses (tests/it/run_command.rs); the estimate is conservative,
     // so the packing itself only blows up well beyond it (docs/STABILITY.md). Far beyond it the
     // guard catches the blow-up within a few steps, with a clear error and the state undone.
     let far = ModelParams { dt_over_t0: 20.0 * limit, ..base };

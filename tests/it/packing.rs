@@ -1,16 +1,15 @@
 //! docs/MODEL.md check 6 on prepared packings: σ_yy(bulk) ≈ P at rest and in steady shear, and in
 //! steady shear the momentum balance between the walls, the bulk stress and the fluid drag.
 
-mod common;
+use crate::common::*;
 use arrest::core::Drive;
 use arrest::measure::instant::{MeasureSet, Window, sample};
-use common::*;
 
 #[test]
 fn settled_packing_carries_the_imposed_pressure() {
     let mut s = prepared_packing(150, 3.0, 0.4, 1e3, 3);
     let w = Window::new(&s, 3.0);
-    let m = sample(&mut s, &w, MeasureSet::ALL);
+    let m = sample(s.evaluated(), &w, MeasureSet::ALL);
     assert!((m.stress.yy - 1.0).abs() < 0.05, "σ_yy = {} (P = 1)", m.stress.yy);
     assert!(m.stress.xy.abs() < 0.05, "σ_xy = {} at rest", m.stress.xy);
     assert!(
@@ -20,7 +19,7 @@ fn settled_packing_carries_the_imposed_pressure() {
         m.contact_number
     );
     // At rest the top wall is held by the packing: Σ F_y(top) = P L_x.
-    let (_, top) = s.wall_forces();
+    let (_, top) = s.evaluated().wall_forces();
     assert!(
         (top.1 - s.lx()).abs() < 1e-3 * s.lx(),
         "top wall force {} vs P L_x = {}",
@@ -35,7 +34,7 @@ fn force_across_line(s: &mut arrest::core::System, c: f64) -> (f64, f64) {
     let y: Vec<f64> = s.positions().iter().map(|q| q.y).collect();
     let lx = s.lx();
     let (mut fx, mut fy) = (0.0, 0.0);
-    for k in s.contacts() {
+    for k in s.evaluated().contacts() {
         if (y[k.i] - c) * (y[k.j] - c) < 0.0 {
             let sign = if y[k.i] > y[k.j] { 1.0 } else { -1.0 };
             fx += sign * k.force.0;
@@ -70,7 +69,7 @@ fn steady_shear_stress_balances_the_wall_forces() {
     while s.accumulated_strain() < 20.0 {
         if k.is_multiple_of(every) {
             let w = Window::new(&s, 3.0);
-            let m = sample(&mut s, &w, MeasureSet::ALL);
+            let m = sample(s.evaluated(), &w, MeasureSet::ALL);
             tau_xy += -m.stress.xy;
             syy += m.stress.yy;
             let h = s.wall_gap().unwrap();
@@ -83,11 +82,11 @@ fn steady_shear_stress_balances_the_wall_forces() {
                 lx_sum += force_across_line(&mut s, c).0;
             }
             lines_x += lx_sum / 10.0;
-            let (b, _) = s.wall_forces();
+            let (b, _) = s.evaluated().wall_forces();
             let lx = s.lx();
             // Fluid drag on the mobile particles below the mid line = −their contact force.
             let y: Vec<f64> = s.positions()[..s.n_mobile()].iter().map(|q| q.y).collect();
-            let f = s.contact_forces();
+            let f = s.evaluated().contact_forces();
             let drag_below: f64 =
                 y.iter().zip(&f).filter(|(y, _)| **y < 0.5 * h).map(|(_, f)| -f.x).sum::<f64>()
                     / lx;

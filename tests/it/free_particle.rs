@@ -1,9 +1,9 @@
 //! docs/MODEL.md checks 1 and 2: a free ellipse in shear follows Jeffery's orbit, and a dragged
 //! ellipse moves with the Chwang–Wu mobilities.
 
-mod common;
-use arrest::core::{Dof, Drive};
-use common::*;
+use crate::common::*;
+use arrest::core::params::DragLaw;
+use arrest::core::{Dof, Drive, ModelParams};
 use std::f64::consts::{PI, TAU};
 
 /// Jeffery's orbit as a function of the imposed strain γ: tan θ = −α⁻¹ tan(α γ/(α²+1)), on the
@@ -83,17 +83,17 @@ fn dragged_ellipse_moves_with_chwang_wu_mobility() {
     let force = 0.7;
     // Along the major axis.
     s.set_external_force(Some(vec![Dof { x: force * e_x, y: force * e_y, theta: 0.0 }])).unwrap();
-    let v = s.velocities()[0];
+    let v = s.evaluated().velocities()[0];
     let expect = force / (3.0 * PI * drag.c_fa);
     assert!((v.x - expect * e_x).abs() < 1e-14 && (v.y - expect * e_y).abs() < 1e-14);
     // Along the minor axis.
     s.set_external_force(Some(vec![Dof { x: -force * e_y, y: force * e_x, theta: 0.0 }])).unwrap();
-    let v = s.velocities()[0];
+    let v = s.evaluated().velocities()[0];
     let expect = force / (3.0 * PI * drag.c_fb);
     assert!((v.x + expect * e_y).abs() < 1e-14 && (v.y - expect * e_x).abs() < 1e-14);
     // A torque turns it at τ/(4π η_f a b c_Mr).
     s.set_external_force(Some(vec![Dof { x: 0.0, y: 0.0, theta: 0.2 }])).unwrap();
-    let v = s.velocities()[0];
+    let v = s.evaluated().velocities()[0];
     let expect = 0.2 / (4.0 * PI * 0.8 * (0.8 / alpha) * drag.c_mr);
     assert!((v.theta - expect).abs() < 1e-14);
     // Constant force along the major axis: Heun is exact for a uniform translation.
@@ -104,6 +104,35 @@ fn dragged_ellipse_moves_with_chwang_wu_mobility() {
     let dist = ((end.x - start.x).powi(2) + (end.y - start.y).powi(2)).sqrt();
     let expect = force / (3.0 * PI * drag.c_fa) * s.time();
     assert!((dist - expect).abs() < 1e-10 * expect, "{dist} {expect}");
+}
+
+#[test]
+fn the_chwang_wu_drag_law_scales_force_by_2a_and_torque_by_2b_over_the_mean_radius() {
+    // `model.drag = "chwang-wu"`: F = 6π η_f a c Δu and T = 8π η_f a b² c Δω with lengths in
+    // units of R̄ = d̄/2, i.e. the printed mobilities divided by 2a/R̄ = 4a and 2b/R̄ = 4b; the
+    // fluid's advection and the Jeffery coupling are ratios and do not change.
+    let alpha = 3.0;
+    let (a, theta): (f64, f64) = (0.8, 0.3);
+    let b = a / alpha;
+    let p = ModelParams { drag_law: DragLaw::ChwangWu, ..params(alpha, 1e3, 0.0, 0.1) };
+    let mut s = free_system(p.clone(), 20.0, &[ellipse(5.0, 1.0, theta, a, alpha)], Drive::None);
+    let drag = s.derived().drag;
+    let (e_x, e_y) = (theta.cos(), theta.sin());
+    let force = 0.7;
+    s.set_external_force(Some(vec![Dof { x: force * e_x, y: force * e_y, theta: 0.0 }])).unwrap();
+    let v = s.evaluated().velocities()[0];
+    let expect = force / (6.0 * PI * drag.c_fa * (a / 0.5));
+    assert!((v.x - expect * e_x).abs() < 1e-14 && (v.y - expect * e_y).abs() < 1e-14, "{v:?}");
+    s.set_external_force(Some(vec![Dof { x: 0.0, y: 0.0, theta: 0.2 }])).unwrap();
+    let v = s.evaluated().velocities()[0];
+    let expect = 0.2 / (8.0 * PI * (a / 0.5) * (b / 0.5).powi(2) * drag.c_mr) / 0.25;
+    assert!((v.theta - expect).abs() < 1e-13 * expect, "{} {expect}", v.theta);
+    // A free ellipse in shear still follows Jeffery's orbit (the coupling is a ratio).
+    let drive = Drive::Steady { viscous_number: 0.1 };
+    let mut s = free_system(p, 20.0, &[ellipse(5.0, 1.0, 0.0, a, alpha)], drive);
+    let omega = s.evaluated().velocities()[0].theta;
+    let jeffery = -(1.0 / (alpha * alpha + 1.0)) * 0.1;
+    assert!((omega - jeffery).abs() < 1e-14, "{omega} {jeffery}");
 }
 
 #[test]

@@ -2,10 +2,9 @@
 //! count; a save → load → continue round trip through a real state file is bit-identical to an
 //! uninterrupted run; and measuring between steps changes nothing.
 
-mod common;
+use crate::common::*;
 use arrest::core::{Drive, LiveChange, System, SystemState};
 use arrest::io::state_file::{self, StateFile};
-use common::*;
 
 fn bits(s: &SystemState) -> Vec<u64> {
     let mut v = Vec::new();
@@ -78,7 +77,7 @@ fn save_load_continue_is_bit_identical() {
     let mut first = start;
     first.run(350).unwrap();
     // A measurement between steps must not perturb the trajectory.
-    let _ = first.contacts().count();
+    let _ = first.evaluated().contacts().count();
     state_file::save(&path, &StateFile { state: first.to_state(), preparation: None, run: None })
         .unwrap();
     let loaded = state_file::load(&path).unwrap();
@@ -112,11 +111,11 @@ fn corrupt_or_truncated_state_files_are_rejected() {
 fn live_friction_change_keeps_history_and_runs() {
     let mut s = sheared(3.0);
     s.run(100).unwrap();
-    let contacts_before = s.contacts().count();
+    let contacts_before = s.evaluated().contacts().count();
     // Switch friction off and on again between steps: no restart, the contacts stay.
     s.set_live(LiveChange { friction: Some(0.0), ..Default::default() }).unwrap();
     assert!(s.to_state().springs.is_empty(), "frictionless systems keep no springs");
-    assert_eq!(s.contacts().count(), contacts_before);
+    assert_eq!(s.evaluated().contacts().count(), contacts_before);
     s.run(50).unwrap();
     s.set_live(LiveChange {
         friction: Some(0.4),
