@@ -15,6 +15,9 @@
 //! settings (∝ k_n/δt), measured on the statistics run where there is one (long, so reliable)
 //! and on the trajectory run otherwise; `cost_source` in accuracy.json says which. A run of
 //! strain γ costs about γ × wall_secs on one thread.
+//!
+//! (Longer than ~600 lines because the grid, its two error measures, the fits and the report
+//! are one study read top to bottom; splitting them would scatter one method.)
 
 use super::run::{self, RunRequest};
 use super::summary::finite;

@@ -23,6 +23,9 @@
 //!
 //! Unknown keys and wrong types are rejected by the parser (with line and column); values out of
 //! range by [`Preset::validate`], which names the key, the value and the allowed range.
+//!
+//! (Longer than ~600 lines because every section's fields, defaults and range checks sit
+//! together, so a key and its allowed range are read in one place.)
 
 use crate::core::params::{DragLaw, MAX_ASPECT_RATIO};
 use crate::core::preparation::{PackingSpec, ScheduleOptions};

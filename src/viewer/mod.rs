@@ -4,7 +4,8 @@
 //! or the preparation instead).
 //!
 //! - [`protocol`]: commands, snapshots and the latest-wins slot between UI and workers;
-//! - [`worker`]: the simulation thread (prepare, step, sample, publish);
+//! - [`worker`]: the simulation thread (prepare, step, sample, publish); `history`: its
+//!   observer of the sampler (plot history, relaxation fit, recording);
 //! - `state`: what the user set and the simulations ([`ViewerState`]), apart from the window;
 //! - `app`: the eframe app around it, applying every button as one `Action`;
 //! - `panels`: controls and live plots; `canvas`: the scenes (shared renderer through a paint
@@ -14,6 +15,7 @@
 
 mod app;
 mod canvas;
+mod history;
 mod panels;
 pub mod protocol;
 mod recorder;
