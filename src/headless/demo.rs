@@ -6,8 +6,9 @@
 //! The two runs are ordinary `arrest run`s of the built-in `demo` preset (μp overridden), each on
 //! its own thread with its own data files (`DIR/frictional/`, `DIR/frictionless/`). They send
 //! their samples and frames to this thread, which pairs the frames by index, renders them side
-//! by side into `DIR/demo.mp4`, logs both to `DIR/demo.rrd` (under `frictional/` and
-//! `frictionless/`), and at the end plots S2 and θ against accumulated strain into `DIR/demo.png`.
+//! by side into `DIR/demo.mp4`, logs both to `DIR/demo.rrd` when built with the `rrd` feature
+//! (under `frictional/` and `frictionless/`), and at the end plots S2 and θ against accumulated
+//! strain into `DIR/demo.png`.
 
 use super::outputs::{FrameCadence, FrameSink, OutputOptions};
 use super::run::{self, RunRequest, RunStats};
@@ -268,5 +269,6 @@ fn report(opts: &DemoOptions, stats: &[RunStats], tables: &[(Table, Table)]) {
         }
     }
     let steps: u64 = stats.iter().map(|s| s.steps).sum();
-    eprintln!("wrote {}/demo.mp4, demo.rrd, demo.png ({steps} steps in all)", opts.out.display());
+    let rrd = if cfg!(feature = "rrd") { ", demo.rrd" } else { "" };
+    eprintln!("wrote {}/demo.mp4{rrd}, demo.png ({steps} steps in all)", opts.out.display());
 }
