@@ -7,5 +7,6 @@ pub mod io;
 pub mod measure;
 pub mod render;
 pub mod scene;
+pub mod sweep;
 #[cfg(feature = "gui")]
 pub mod viewer;

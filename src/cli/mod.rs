@@ -10,6 +10,7 @@ pub mod demo;
 pub mod run;
 #[cfg(feature = "render")]
 pub mod snapshot;
+pub mod sweep;
 #[cfg(feature = "gui")]
 pub mod view;
 
@@ -43,6 +44,9 @@ pub enum Command {
     Accuracy(accuracy::AccuracyArgs),
     /// Steady values of finished runs side by side: a Markdown table and a figure against J.
     Compare(compare::CompareArgs),
+    /// A campaign of runs (the product of parameter lists × seeds), locally N at once or as a
+    /// Slurm job array; `--status DIR` reports it, results.csv has one row per point.
+    Sweep(sweep::SweepArgs),
     /// Render a saved state to a PNG.
     #[cfg(feature = "render")]
     Snapshot(snapshot::SnapshotArgs),
@@ -132,6 +136,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Accuracy(args) => accuracy::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Sweep(args) => sweep::run(args),
         #[cfg(feature = "render")]
         Command::Snapshot(args) => snapshot::run(args),
         #[cfg(feature = "gui")]

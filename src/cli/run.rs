@@ -202,5 +202,10 @@ pub fn presets(args: PresetsArgs) -> Result<()> {
         let default = if *name == DEFAULT_PRESET { " (default)" } else { "" };
         println!("{name}{default}\n    {}\n", p.description);
     }
+    println!("Built-in sweeps (`arrest sweep NAME`, `presets/sweeps/`):\n");
+    for (name, text) in crate::sweep::spec::BUILTIN_SWEEPS {
+        let s = crate::sweep::SweepSpec::parse(text, name)?;
+        println!("{name}\n    {}\n", s.description);
+    }
     Ok(())
 }

@@ -13,6 +13,7 @@ mod outputs;
 mod packing;
 mod run_command;
 mod stability;
+mod sweep;
 mod torques;
 mod two_body;
 mod viewer_protocol;

@@ -1,0 +1,419 @@
+//! A sweep spec: a base preset, the seeds, and the parameters varied — the product of the
+//! `[grid]` lists times the rows of the `[zip]` lists (varied together) times the seeds.
+//!
+//! ```toml
+//! name = "friction-amplitude"      # optional; default: the file's stem
+//! description = "…"
+//! base = "quick"                   # a built-in preset name or a path (relative to the spec)
+//! seeds = [1, 2]                   # default [1]
+//! threads = 1                      # threads per point (default 1)
+//! [set]                            # overrides applied to every point
+//! "run.strain" = 4.0
+//! [grid]                           # the product of these lists
+//! "particles.friction" = [0.0, 0.4]
+//! [zip]                            # equal-length lists, varied together
+//! "drive.strain_amplitude" = [0.1, 1.0]
+//! "drive.viscous_number" = [0.1, 0.01]
+//! [slurm]                          # resources of `--slurm` (all optional)
+//! time = "02:00:00"                # per task; default: estimated from the throughput
+//! partition = "…"
+//! account = "…"
+//! max_running = 8                  # the %M of --array
+//! throughput = 2.5e6               # particle-steps/s per thread used for the estimate
+//! ```
+//!
+//! Every point is resolved and validated before anything runs: a bad key or value names the
+//! point and the key, and the sweep is refused (exit code 2).
+
+use crate::core::stability::stability;
+use crate::scene::{Preset, UsageError, resolve_preset};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Particle-steps per second per thread assumed for wall-time estimates when the spec gives
+/// none: the frictional α = 3 ellipses of `arrest bench` on one thread of a 2-core Xeon
+/// (docs/BENCHMARKS.md), rounded down.
+pub const DEFAULT_THROUGHPUT: f64 = 2.0e6;
+
+/// Steps allowed for a point's preparation in the estimate (compression, stiffening, settling;
+/// 4–6×10⁵ were recorded for N = 300 at k_n/P = 10³, more at stiffer contacts).
+pub const PREPARATION_STEPS: f64 = 1.0e6;
+
+/// Slurm resources of a sweep (`[slurm]`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlurmSpec {
+    /// Wall-time limit per task (`--time`, e.g. "02:00:00"); None: estimated.
+    pub time: Option<String>,
+    /// Slurm partition.
+    pub partition: Option<String>,
+    /// Slurm account.
+    pub account: Option<String>,
+    /// Most array tasks running at once (`--array=…%M`).
+    pub max_running: Option<u32>,
+    /// Particle-steps per second per thread for the wall-time estimate.
+    pub throughput: Option<f64>,
+}
+
+/// A sweep spec as written (see the module doc).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Name (default: the spec file's stem).
+    #[serde(default)]
+    pub name: String,
+    /// What the sweep is for.
+    #[serde(default)]
+    pub description: String,
+    /// The base preset: a built-in name or a path.
+    pub base: String,
+    /// Seeds; every combination runs once per seed.
+    #[serde(default = "default_seeds")]
+    pub seeds: Vec<u64>,
+    /// Threads per point.
+    #[serde(default = "default_threads")]
+    pub threads: usize,
+    /// Overrides applied to every point, `"section.key" = value`.
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    /// Lists whose product is swept.
+    #[serde(default)]
+    pub grid: BTreeMap<String, Vec<toml::Value>>,
+    /// Equal-length lists varied together.
+    #[serde(default)]
+    pub zip: BTreeMap<String, Vec<toml::Value>>,
+    /// Slurm resources.
+    #[serde(default)]
+    pub slurm: SlurmSpec,
+}
+
+fn default_seeds() -> Vec<u64> {
+    vec![1]
+}
+
+fn default_threads() -> usize {
+    1
+}
+
+/// One point of a sweep: its overrides of the base preset and where it runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// Position in the sweep (the Slurm array index).
+    pub index: usize,
+    /// Directory name under `points/`, made of the varied values and the seed.
+    pub name: String,
+    /// The varied keys and their values (as TOML text), in column order.
+    pub params: Vec<(String, String)>,
+    /// The seed.
+    pub seed: u64,
+    /// Every override of the base preset, in order (spec `[set]`, command-line `--set`, the
+    /// varied values, the seed).
+    pub sets: Vec<String>,
+    /// Accumulated strain the point runs (for progress and estimates).
+    pub strain: f64,
+    /// Estimated steps (preparation allowance included) and mobile particles.
+    pub estimated_particle_steps: f64,
+}
+
+impl SweepSpec {
+    /// Parse a spec; `default_name` is used when it has no `name`.
+    pub fn parse(text: &str, default_name: &str) -> Result<SweepSpec, UsageError> {
+        let mut spec: SweepSpec =
+            toml::from_str(text).map_err(|e| UsageError(format!("sweep spec: {e}")))?;
+        if spec.name.is_empty() {
+            spec.name = default_name.to_string();
+        }
+        spec.validate_shape()?;
+        Ok(spec)
+    }
+
+    /// Read a spec file, or a built-in sweep by name.
+    pub fn load(name_or_path: &str) -> Result<(SweepSpec, Option<std::path::PathBuf>), UsageError> {
+        if let Some(text) = builtin_sweep(name_or_path) {
+            return Ok((SweepSpec::parse(text, name_or_path)?, None));
+        }
+        let path = Path::new(name_or_path);
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            UsageError(format!(
+                "no built-in sweep or readable file named `{name_or_path}` ({e}); `arrest presets` lists the built-in sweeps"
+            ))
+        })?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("sweep");
+        let spec = SweepSpec::parse(&text, stem)
+            .map_err(|e| UsageError(format!("{}: {}", path.display(), e.0)))?;
+        Ok((spec, path.parent().map(Path::to_path_buf)))
+    }
+
+    fn validate_shape(&self) -> Result<(), UsageError> {
+        if self.seeds.is_empty() {
+            return Err(UsageError("sweep spec: seeds must list at least one seed".into()));
+        }
+        if self.threads == 0 {
+            return Err(UsageError("sweep spec: threads must be ≥ 1".into()));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (key, values) in self.grid.iter().chain(&self.zip) {
+            if values.is_empty() {
+                return Err(UsageError(format!("sweep spec: `{key}` lists no values")));
+            }
+            if !seen.insert(key) {
+                return Err(UsageError(format!("sweep spec: `{key}` is in both [grid] and [zip]")));
+            }
+            if key == "seed" {
+                return Err(UsageError("sweep spec: vary the seed with `seeds = […]`".into()));
+            }
+        }
+        for key in self.grid.keys().chain(self.zip.keys()).chain(self.set.keys()) {
+            if key.starts_with("output.") {
+                return Err(UsageError(format!(
+                    "sweep spec: `{key}`: sweeps write data only (run a point with `arrest run` for pictures)"
+                )));
+            }
+        }
+        let lengths: Vec<usize> = self.zip.values().map(Vec::len).collect();
+        if lengths.windows(2).any(|w| w[0] != w[1]) {
+            let list: Vec<String> =
+                self.zip.iter().map(|(k, v)| format!("{k}: {}", v.len())).collect();
+            return Err(UsageError(format!(
+                "sweep spec: the [zip] lists must have equal lengths ({})",
+                list.join(", ")
+            )));
+        }
+        if let Some(t) = &self.slurm.time {
+            parse_slurm_time(t).ok_or_else(|| {
+                UsageError(format!(
+                    "sweep spec: slurm.time = {t:?}: expected [D-]HH:MM:SS or MM:SS or minutes"
+                ))
+            })?;
+        }
+        if let Some(t) = self.slurm.throughput
+            && !(t > 0.0 && t.is_finite())
+        {
+            return Err(UsageError(format!("sweep spec: slurm.throughput = {t}: must be > 0")));
+        }
+        Ok(())
+    }
+
+    /// The base preset reference, resolved against the spec's folder when it names a file there.
+    pub fn base_ref(&self, spec_dir: Option<&Path>) -> String {
+        if let Some(dir) = spec_dir {
+            let candidate = dir.join(&self.base);
+            if crate::scene::builtin::builtin(&self.base).is_none() && candidate.exists() {
+                return candidate.display().to_string();
+            }
+        }
+        self.base.clone()
+    }
+
+    /// Every point, resolved and validated, with `extra_sets` (`--set`) applied after the
+    /// spec's `[set]`.
+    pub fn points(
+        &self,
+        base: &str,
+        extra_sets: &[String],
+    ) -> Result<Vec<(Point, Preset)>, UsageError> {
+        let mut combos: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+        for (key, values) in &self.grid {
+            combos = combos
+                .into_iter()
+                .flat_map(|c| {
+                    values.iter().map(move |v| {
+                        let mut c = c.clone();
+                        c.push((key.clone(), v.clone()));
+                        c
+                    })
+                })
+                .collect();
+        }
+        let rows = self.zip.values().next().map_or(1, Vec::len);
+        let mut with_zip = Vec::new();
+        for c in &combos {
+            for r in 0..rows {
+                let mut c = c.clone();
+                for (key, values) in &self.zip {
+                    c.push((key.clone(), values[r].clone()));
+                }
+                with_zip.push(c);
+            }
+        }
+        let mut fixed: Vec<String> = self.set.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        fixed.extend(extra_sets.iter().cloned());
+        let short = short_names(self.grid.keys().chain(self.zip.keys()));
+        let mut points = Vec::new();
+        for combo in &with_zip {
+            for &seed in &self.seeds {
+                let index = points.len();
+                let mut sets = fixed.clone();
+                let mut params = Vec::new();
+                let mut name_parts = Vec::new();
+                for (key, value) in combo {
+                    let text = value.to_string();
+                    sets.push(format!("{key}={text}"));
+                    name_parts.push(format!("{}={}", short[key], file_safe(&text)));
+                    params.push((key.clone(), text));
+                }
+                sets.push(format!("seed={seed}"));
+                name_parts.push(format!("seed={seed}"));
+                let preset = resolve_preset(Some(base), &sets).map_err(|e| {
+                    let what: Vec<String> =
+                        params.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+                    UsageError(format!(
+                        "sweep point {index} ({}{}seed {seed}): {}",
+                        what.join(", "),
+                        if what.is_empty() { "" } else { ", " },
+                        e.0
+                    ))
+                })?;
+                let s = stability(&preset.model_params());
+                if s.margin < 1.0 {
+                    return Err(UsageError(format!(
+                        "sweep point {index}: integrator.dt = {} t0 is beyond the stability limit (largest stable {:.4})",
+                        preset.integrator.dt, s.max_dt_over_t0
+                    )));
+                }
+                let strain = preset.run.strain;
+                let estimated_particle_steps =
+                    (estimated_steps(&preset) + PREPARATION_STEPS) * preset.particles.count as f64;
+                let name = name_parts.join("_");
+                points.push((
+                    Point { index, name, params, seed, sets, strain, estimated_particle_steps },
+                    preset,
+                ));
+            }
+        }
+        Ok(points)
+    }
+}
+
+/// Steps of a preset's run (after preparation): the drive's time to accumulate the run's
+/// strain over the time step (the run's time for drive "none").
+pub fn estimated_steps(preset: &Preset) -> f64 {
+    let dt = crate::core::params::Derived::new(&preset.model_params()).dt;
+    let time = preset.drive().time_to_accumulate(preset.run.strain).unwrap_or(preset.run.time);
+    time / dt
+}
+
+/// The last segment of each key, or the whole key (dots as `-`) where two keys share it.
+fn short_names<'a>(keys: impl Iterator<Item = &'a String>) -> BTreeMap<String, String> {
+    let keys: Vec<&String> = keys.collect();
+    let last = |k: &str| k.rsplit('.').next().unwrap_or(k).to_string();
+    keys.iter()
+        .map(|k| {
+            let l = last(k);
+            let clash = keys.iter().filter(|o| last(o) == l).count() > 1;
+            ((*k).clone(), if clash { k.replace('.', "-") } else { l })
+        })
+        .collect()
+}
+
+/// A value as it may appear in a directory name.
+fn file_safe(text: &str) -> String {
+    text.chars()
+        .map(|c| if c.is_ascii_alphanumeric() || "-+.".contains(c) { c } else { '-' })
+        .collect()
+}
+
+/// Seconds of a Slurm time limit: `[D-]HH:MM:SS`, `MM:SS`, or minutes.
+pub fn parse_slurm_time(text: &str) -> Option<u64> {
+    let (days, rest) = match text.split_once('-') {
+        Some((d, r)) => (d.parse::<u64>().ok()?, r),
+        None => (0, text),
+    };
+    let parts: Vec<u64> = rest.split(':').map(|p| p.parse().ok()).collect::<Option<_>>()?;
+    let secs = match parts.as_slice() {
+        [m] => m * 60,
+        [m, s] => m * 60 + s,
+        [h, m, s] => h * 3600 + m * 60 + s,
+        _ => return None,
+    };
+    Some(days * 86_400 + secs)
+}
+
+/// Seconds as a Slurm time limit `D-HH:MM:SS`.
+pub fn format_slurm_time(secs: u64) -> String {
+    let (d, r) = (secs / 86_400, secs % 86_400);
+    format!("{d}-{:02}:{:02}:{:02}", r / 3600, (r % 3600) / 60, r % 60)
+}
+
+/// The built-in sweeps (`presets/sweeps/*.toml`).
+pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
+    ("tiny", include_str!("../../presets/sweeps/tiny.toml")),
+    ("friction-amplitude", include_str!("../../presets/sweeps/friction-amplitude.toml")),
+];
+
+/// The text of a built-in sweep.
+pub fn builtin_sweep(name: &str) -> Option<&'static str> {
+    BUILTIN_SWEEPS.iter().find(|(n, _)| *n == name).map(|(_, t)| *t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn built_in_sweeps_resolve() {
+        for (name, text) in BUILTIN_SWEEPS {
+            let spec = SweepSpec::parse(text, name).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let points = spec.points(&spec.base_ref(None), &[]).unwrap();
+            assert!(!points.is_empty(), "{name}");
+        }
+    }
+
+    #[test]
+    fn grid_times_zip_times_seeds_with_names() {
+        let spec = SweepSpec::parse(
+            r#"base = "quick"
+            seeds = [1, 2]
+            [grid]
+            "particles.friction" = [0.0, 0.4]
+            [zip]
+            "drive.strain_amplitude" = [0.1, 1.0]
+            "drive.viscous_number" = [0.1, 0.01]"#,
+            "t",
+        )
+        .unwrap();
+        let points = spec.points("quick", &["run.strain=0.4".into()]).unwrap();
+        assert_eq!(points.len(), 2 * 2 * 2);
+        let (p, preset) = &points[3];
+        assert_eq!(p.index, 3);
+        assert_eq!(p.name, "friction=0.0_strain_amplitude=1.0_viscous_number=0.01_seed=2");
+        assert_eq!(preset.particles.friction, 0.0);
+        assert_eq!(preset.drive.strain_amplitude, 1.0);
+        assert_eq!(preset.drive.viscous_number, 0.01);
+        assert_eq!(preset.seed, 2);
+        assert_eq!(preset.run.strain, 0.4);
+        let names: std::collections::BTreeSet<_> = points.iter().map(|(p, _)| &p.name).collect();
+        assert_eq!(names.len(), points.len(), "names are unique");
+    }
+
+    #[test]
+    fn bad_specs_name_what_is_wrong() {
+        let err = |text: &str| {
+            SweepSpec::parse(text, "t").and_then(|s| s.points("quick", &[])).unwrap_err().0
+        };
+        assert!(
+            err("base = \"quick\"\n[grid]\n\"particles.friction\" = [-1.0]")
+                .contains("particles.friction")
+        );
+        assert!(err("base = \"quick\"\n[grid]\n\"particles.nope\" = [1]").contains("nope"));
+        assert!(
+            err("base = \"quick\"\n[zip]\n\"a.b\" = [1]\n\"a.c\" = [1, 2]")
+                .contains("equal lengths")
+        );
+        assert!(err("base = \"quick\"\nbogus = 1").contains("bogus"));
+        assert!(err("base = \"quick\"\n[set]\n\"output.png\" = \"x\"").contains("data only"));
+        assert!(err("base = \"quick\"\n[slurm]\ntime = \"soon\"").contains("slurm.time"));
+    }
+
+    #[test]
+    fn slurm_times_round_trip() {
+        assert_eq!(parse_slurm_time("02:00:00"), Some(7200));
+        assert_eq!(parse_slurm_time("1-00:00:01"), Some(86_401));
+        assert_eq!(parse_slurm_time("90"), Some(5400));
+        assert_eq!(parse_slurm_time("5:30"), Some(330));
+        assert_eq!(parse_slurm_time("x"), None);
+        assert_eq!(format_slurm_time(86_401 + 3600), "1-01:00:01");
+        assert_eq!(parse_slurm_time(&format_slurm_time(12_345)), Some(12_345));
+    }
+}
