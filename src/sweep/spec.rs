@@ -250,7 +250,8 @@ impl SweepSpec {
                 for (key, value) in combo {
                     let text = value.to_string();
                     sets.push(format!("{key}={text}"));
-                    name_parts.push(format!("{}={}", short[key], file_safe(&text)));
+                    let bare = value.as_str().map_or_else(|| text.clone(), str::to_string);
+                    name_parts.push(format!("{}={}", short[key], file_safe(&bare)));
                     params.push((key.clone(), text));
                 }
                 sets.push(format!("seed={seed}"));
@@ -340,6 +341,8 @@ pub fn format_slurm_time(secs: u64) -> String {
 pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
     ("tiny", include_str!("../../presets/sweeps/tiny.toml")),
     ("friction-amplitude", include_str!("../../presets/sweeps/friction-amplitude.toml")),
+    ("paper-fig2", include_str!("../../presets/sweeps/paper-fig2.toml")),
+    ("paper-fig3", include_str!("../../presets/sweeps/paper-fig3.toml")),
 ];
 
 /// The text of a built-in sweep.
