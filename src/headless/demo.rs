@@ -20,7 +20,7 @@ use crate::io::plot::{PALETTE, Panel, Series, plot_png};
 use crate::measure::cycle::CycleAverages;
 use crate::measure::frame::{CaptureOptions, FrameSnapshot};
 use crate::measure::instant::Sample;
-use crate::measure::relaxation::fit_exponential;
+use crate::measure::relaxation::fit_relaxation;
 use crate::render::{ColourMode, SceneStyle};
 use crate::scene::Preset;
 pub use crate::scene::demo::{SCENES, demo_presets};
@@ -237,7 +237,9 @@ fn plot_demo(opts: &DemoOptions, presets: &[Preset], tables: &[(Table, Table)]) 
                 colour,
                 markers: true,
             });
-            let fit = fit_exponential(&cycle_acc, &per_cycle);
+            // Block-bootstrap errors, as in summary.json (covariance errors are too small for
+            // correlated cycles).
+            let fit = fit_relaxation(&cycle_acc, &per_cycle, None);
             if fit.resolved {
                 let (xs, ys) = fit.curve(100).into_iter().map(|[x, y]| (x, y)).unzip();
                 panel.series.push(Series {
