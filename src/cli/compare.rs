@@ -118,6 +118,7 @@ pub fn run(args: CompareArgs) -> Result<()> {
                             y,
                             colour: PALETTE[fi % PALETTE.len()],
                             markers: true,
+                            ..Default::default()
                         }
                     })
                     .collect();

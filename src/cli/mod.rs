@@ -7,6 +7,7 @@ pub mod bench;
 pub mod compare;
 #[cfg(feature = "render")]
 pub mod demo;
+pub mod figure;
 pub mod run;
 #[cfg(feature = "render")]
 pub mod snapshot;
@@ -47,6 +48,8 @@ pub enum Command {
     /// A campaign of runs (the product of parameter lists × seeds), locally N at once or as a
     /// Slurm job array; `--status DIR` reports it, results.csv has one row per point.
     Sweep(sweep::SweepArgs),
+    /// One of the paper's figures drawn from sweep results (PNG, SVG and the numbers as CSV).
+    Figure(figure::FigureArgs),
     /// Render a saved state to a PNG.
     #[cfg(feature = "render")]
     Snapshot(snapshot::SnapshotArgs),
@@ -137,6 +140,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Accuracy(args) => accuracy::run(args),
         Command::Compare(args) => compare::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::Figure(args) => figure::run(args),
         #[cfg(feature = "render")]
         Command::Snapshot(args) => snapshot::run(args),
         #[cfg(feature = "gui")]

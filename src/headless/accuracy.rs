@@ -645,15 +645,29 @@ fn write_plots(out: &Path, rows: &[Row]) -> Result<()> {
             v.into_iter().unzip()
         };
         let (x, y) = pts(&|r| r.trajectory_error.map(|e| (r.wall_secs, e)));
-        traj_time.push(Series { label: label.clone(), x, y, colour, markers: true });
+        traj_time.push(Series {
+            label: label.clone(),
+            x,
+            y,
+            colour,
+            markers: true,
+            ..Default::default()
+        });
         let (x, y) = pts(&|r| r.trajectory_error.map(|e| (r.dt, e)));
-        traj_dt.push(Series { label: label.clone(), x, y, colour, markers: true });
+        traj_dt.push(Series {
+            label: label.clone(),
+            x,
+            y,
+            colour,
+            markers: true,
+            ..Default::default()
+        });
         let (x, y) = pts(&|r| {
             r.stats.as_ref()?;
             let worst = worst_bias(r);
             worst.is_finite().then_some((r.wall_secs, worst.max(1e-5)))
         });
-        bias_time.push(Series { label, x, y, colour, markers: true });
+        bias_time.push(Series { label, x, y, colour, markers: true, ..Default::default() });
     }
     let panels = [
         Panel {

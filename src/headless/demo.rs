@@ -229,6 +229,7 @@ fn plot_demo(opts: &DemoOptions, presets: &[Preset], tables: &[(Table, Table)]) 
                 y: raw,
                 colour: pale(colour),
                 markers: false,
+                ..Default::default()
             });
             panel.series.push(Series {
                 label: format!("{label}, per cycle"),
@@ -236,6 +237,7 @@ fn plot_demo(opts: &DemoOptions, presets: &[Preset], tables: &[(Table, Table)]) 
                 y: per_cycle.clone(),
                 colour,
                 markers: true,
+                ..Default::default()
             });
             // Block-bootstrap errors, as in summary.json (covariance errors are too small for
             // correlated cycles).
@@ -251,6 +253,7 @@ fn plot_demo(opts: &DemoOptions, presets: &[Preset], tables: &[(Table, Table)]) 
                     y: ys,
                     colour: PALETTE[6],
                     markers: false,
+                    ..Default::default()
                 });
             }
         }

@@ -20,7 +20,7 @@ fn register_font() {
 }
 
 /// One line (and markers) of a panel.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
     /// Legend label.
     pub label: String,
@@ -32,6 +32,10 @@ pub struct Series {
     pub colour: (u8, u8, u8),
     /// Draw markers at the points.
     pub markers: bool,
+    /// Hollow markers (the paper's open symbols) instead of filled ones.
+    pub open: bool,
+    /// Error bars: the standard error of each y (empty: none; NaN: none for that point).
+    pub y_err: Vec<f64>,
 }
 
 /// A panel: axes with series.
@@ -133,11 +137,32 @@ where
                 .label(&s.label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
         }
-        if s.markers {
+        if !s.y_err.is_empty() {
+            let bars: Vec<(f64, f64, f64)> =
+                s.x.iter()
+                    .zip(&s.y)
+                    .zip(&s.y_err)
+                    .filter(|((a, b), e)| a.is_finite() && b.is_finite() && e.is_finite())
+                    .filter(|((a, b), e)| {
+                        (!panel.log_x || **a > 0.0) && (!panel.log_y || **b - **e > 0.0)
+                    })
+                    .map(|((a, b), e)| (*a, *b - *e, *b + *e))
+                    .collect();
             chart
                 .draw_series(
-                    points.iter().map(|&p| Circle::new(p, 3, ShapeStyle::from(&colour).filled())),
+                    bars.iter().map(|&(x, lo, hi)| PathElement::new(vec![(x, lo), (x, hi)], style)),
                 )
+                .map_err(|e| err(e.to_string()))?;
+        }
+        if s.markers {
+            let marker = if s.open {
+                ShapeStyle::from(&colour).stroke_width(2)
+            } else {
+                ShapeStyle::from(&colour).filled()
+            };
+            let radius = if s.open { 4 } else { 3 };
+            chart
+                .draw_series(points.iter().map(|&p| Circle::new(p, radius, marker)))
                 .map_err(|e| err(e.to_string()))?;
         }
     }

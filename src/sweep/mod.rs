@@ -13,6 +13,7 @@
 //! write the same files. Rerunning a sweep keeps finished points, resumes half-done ones from
 //! their checkpoints and starts the rest.
 
+pub mod figure;
 pub mod local;
 pub mod point;
 pub mod results;

@@ -98,6 +98,31 @@ fn a_local_sweep_runs_every_point_once_and_tabulates_them() {
     // Plan prints the cost without running.
     let plan = ok(&["sweep", "--plan", "tiny"]);
     assert!(String::from_utf8_lossy(&plan.stdout).contains("4 points"));
+    // A figure from the results: φ against J', seeds averaged, the numbers in a CSV beside.
+    let phi = |row: &[(String, String)]| -> f64 {
+        column(row, "steady.packing_fraction").parse().unwrap()
+    };
+    let fig = base.join("fig/phi.png");
+    let figure = || {
+        ok(&["figure", "phi", "--from", dir.to_str().unwrap(), "--out", fig.to_str().unwrap()]);
+        let csv = std::fs::read_to_string(fig.with_extension("csv")).unwrap();
+        csv.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(String::from).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let plotted = figure();
+    assert!(fig.exists() && fig.with_extension("svg").exists());
+    assert_eq!(plotted.len(), 2, "one point per friction: {plotted:?}");
+    let frictional = plotted.iter().find(|r| r[1] == "0.4").expect("a μp = 0.4 row");
+    let y: f64 = frictional[4].parse().unwrap();
+    assert!((y - 0.5 * (phi(&rows[2]) + phi(&rows[3]))).abs() < 1e-12, "mean of the seeds");
+    // A point that is not finished is missing from the figure, not invented.
+    std::fs::remove_file(dir.join("points/friction=0.4_seed=2/summary.json")).unwrap();
+    let plotted = figure();
+    let frictional = plotted.iter().find(|r| r[1] == "0.4").expect("a μp = 0.4 row");
+    let y: f64 = frictional[4].parse().unwrap();
+    assert_eq!(y, phi(&rows[2]), "only the finished seed");
     let _ = std::fs::remove_dir_all(&base);
 }
 

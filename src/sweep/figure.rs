@@ -1,0 +1,412 @@
+//! `arrest figure NAME --from DIR...`: the paper's figures drawn from sweep results.
+//!
+//! Every finished point of the given sweep directories is read from its own files (the run's
+//! `preset.toml` for μp, γ0, the nominal J' and the preparation; its `summary.json` for the
+//! cycle-averaged values and errors); unfinished points are missing from the figure, never
+//! filled in. Symbols follow the paper: open = pre-sheared, full = random (non-directional);
+//! one colour per γ0 (or per J' in the κ⁻¹ figures). The plotted numbers are written beside the
+//! picture as CSV (`FILE.csv`), with an SVG (`FILE.svg`).
+//!
+//! - `phi`, `contacts`, `nematic-order`, `complex-friction`: φ, Z, S2, |μ*| against the measured
+//!   J' (SI figures), (a) μp = 0.4, (b) μp = 0; with `--steady FITS` (e.g.
+//!   docs/validation/steady_curves.fits.json) the steady-shear laws of this model in grey.
+//! - `kappa-friction`: κ⁻¹ of S2 (pre-sheared) against μp at each J', normalised by its value
+//!   at the largest μp, with the fit κ⁻¹ = a μp^−β + 1 (Fig. 2; the paper: β = 3.1 ± 0.3).
+//! - `kappa-amplitude`: the same against γ0 at μp = 0, normalised at the largest γ0 (SI).
+
+use super::{Manifest, PointState};
+use crate::io::plot::{PALETTE, Panel, Series, plot_png, plot_svg};
+use crate::scene::preset::PreparationKind;
+use crate::scene::{Preset, UsageError};
+use anyhow::{Context, Result};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The figures `arrest figure` draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FigureName {
+    /// φ against J'.
+    Phi,
+    /// Z against J'.
+    Contacts,
+    /// S2 against J'.
+    NematicOrder,
+    /// |μ*| against J'.
+    ComplexFriction,
+    /// κ⁻¹(S2) against μp (Fig. 2).
+    KappaFriction,
+    /// κ⁻¹(S2) against γ0 at μp = 0.
+    KappaAmplitude,
+}
+
+/// One finished point as a figure sees it.
+#[derive(Clone, Debug)]
+pub struct FigurePoint {
+    /// μp.
+    pub friction: f64,
+    /// γ0.
+    pub strain_amplitude: f64,
+    /// The preset's J' (the drive's nominal value; series are grouped by it).
+    pub nominal_viscous_number: f64,
+    /// Pre-sheared (open symbols) or random (full).
+    pub presheared: bool,
+    /// Cycle-averaged values and their standard errors, by summary key.
+    pub steady: BTreeMap<String, (f64, f64)>,
+    /// κ⁻¹ of S2 and its error, if resolved.
+    pub kappa_inv_s2: Option<(f64, f64)>,
+}
+
+fn number(v: Option<&Value>) -> f64 {
+    v.and_then(Value::as_f64).unwrap_or(f64::NAN)
+}
+
+/// Every finished point of the sweep directories.
+pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
+    let mut out = Vec::new();
+    for dir in dirs {
+        let manifest = Manifest::read(dir)?;
+        for p in &manifest.points {
+            let pdir = manifest.point_dir(dir, p);
+            if PointState::of_dir(&pdir) != PointState::Done {
+                continue;
+            }
+            let text = std::fs::read_to_string(pdir.join("preset.toml"))
+                .with_context(|| format!("reading {}/preset.toml", pdir.display()))?;
+            let preset = Preset::from_toml(&text, &[])
+                .map_err(|e| UsageError(format!("{}/preset.toml: {e}", pdir.display())))?;
+            let summary: Value = serde_json::from_str(
+                &std::fs::read_to_string(pdir.join("summary.json"))
+                    .with_context(|| format!("reading {}/summary.json", pdir.display()))?,
+            )
+            .with_context(|| format!("parsing {}/summary.json", pdir.display()))?;
+            let mut steady = BTreeMap::new();
+            if let Some(Value::Object(m)) = summary.get("steady") {
+                for (k, v) in m {
+                    if k.ends_with("_stderr") || !v.is_number() {
+                        continue;
+                    }
+                    steady.insert(
+                        k.clone(),
+                        (number(Some(v)), number(m.get(&format!("{k}_stderr")))),
+                    );
+                }
+            }
+            let s2 = summary.pointer("/relaxation/nematic_order");
+            let resolved =
+                s2.and_then(|r| r.get("resolved")).and_then(Value::as_bool) == Some(true);
+            let kappa_inv_s2 = resolved.then(|| {
+                let r = s2.unwrap_or(&Value::Null);
+                (number(r.get("kappa_inv")), number(r.get("kappa_inv_stderr")))
+            });
+            out.push(FigurePoint {
+                friction: preset.particles.friction,
+                strain_amplitude: preset.drive.strain_amplitude,
+                nominal_viscous_number: preset.drive.viscous_number,
+                presheared: preset.preparation.kind == PreparationKind::Presheared,
+                steady,
+                kappa_inv_s2,
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// A fitted steady-shear law from `steady_curves.fits.json`: (c, a, n) of c ∓ a J^{…}.
+fn steady_law(fits: &Value, key: &str) -> Option<[f64; 3]> {
+    let f = fits.get(key)?;
+    let p = |k: &str| f.get(k)?.get(0)?.as_f64();
+    Some([p("c")?, p("a")?, p("n")?])
+}
+
+/// The mean of seeds' (x, y, error): error √(Σe²)/n, or the standard error of the ys if that is
+/// larger (or the runs have none).
+fn mean_of_runs(runs: &[(f64, f64, f64)]) -> (f64, f64, f64) {
+    let n = runs.len() as f64;
+    let x = runs.iter().map(|r| r.0).sum::<f64>() / n;
+    let y = runs.iter().map(|r| r.1).sum::<f64>() / n;
+    let propagated = runs.iter().map(|r| r.2 * r.2).sum::<f64>().sqrt() / n;
+    let spread = if runs.len() > 1 {
+        (runs.iter().map(|r| (r.1 - y).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+    } else {
+        f64::NAN
+    };
+    let e = match (propagated.is_finite(), spread.is_finite()) {
+        (true, true) => propagated.max(spread),
+        (true, false) => propagated,
+        (false, _) => spread,
+    };
+    (x, y, e)
+}
+
+/// What `draw` did: the output files and the fits it printed.
+#[derive(Clone, Debug, Default)]
+pub struct FigureReport {
+    /// PNG, SVG and CSV written.
+    pub files: Vec<PathBuf>,
+    /// Points drawn.
+    pub points: usize,
+    /// One line per fit.
+    pub fits: Vec<String>,
+}
+
+/// κ⁻¹/κ⁻¹_ref = a x^−β + 1 by weighted least squares over β (a in closed form for each β);
+/// the error of β from Δχ² = 1, scaled by √(χ²/dof) when that exceeds 1. None with < 3 points.
+pub fn fit_power_law(x: &[f64], y: &[f64], e: &[f64]) -> Option<(f64, f64, f64)> {
+    if x.len() < 3 {
+        return None;
+    }
+    let w: Vec<f64> = e.iter().map(|e| 1.0 / e.max(1e-6).powi(2)).collect();
+    let chi2 = |beta: f64| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for k in 0..x.len() {
+            let g = x[k].powf(-beta);
+            num += w[k] * (y[k] - 1.0) * g;
+            den += w[k] * g * g;
+        }
+        let a = if den > 0.0 { num / den } else { 0.0 };
+        let c: f64 = (0..x.len()).map(|k| w[k] * (y[k] - 1.0 - a * x[k].powf(-beta)).powi(2)).sum();
+        (c, a)
+    };
+    let betas: Vec<f64> = (0..=2000).map(|k| 0.01 + k as f64 * 0.005).collect();
+    let (best, (c_min, a)) =
+        betas.iter().map(|&b| (b, chi2(b))).min_by(|p, q| p.1.0.total_cmp(&q.1.0))?;
+    let dof = (x.len() - 2).max(1) as f64;
+    let scale = (c_min / dof).max(1.0);
+    let inside: Vec<f64> = betas.iter().copied().filter(|&b| chi2(b).0 <= c_min + scale).collect();
+    let err = 0.5 * (inside.last()? - inside.first()?);
+    Some((a, best, err))
+}
+
+/// Draw figure `name` from the sweeps in `dirs` into `out` (PNG; SVG and CSV beside it).
+pub fn draw(
+    name: FigureName,
+    dirs: &[PathBuf],
+    out: &Path,
+    steady: Option<&Path>,
+) -> Result<FigureReport> {
+    let points = load(dirs)?;
+    let fits: Option<Value> = match steady {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| UsageError(format!("--steady {}: {e}", path.display())))?;
+            // Python's json writes NaN for undetermined errors.
+            Some(
+                serde_json::from_str(&text.replace("NaN", "null"))
+                    .with_context(|| format!("parsing {}", path.display()))?,
+            )
+        }
+        None => None,
+    };
+    let mut csv = String::from("figure,panel,series,x,y,y_err\n");
+    let mut report = FigureReport { points: 0, ..Default::default() };
+    let mut panels = Vec::new();
+    let fig = format!("{name:?}");
+    match name {
+        FigureName::Phi
+        | FigureName::Contacts
+        | FigureName::NematicOrder
+        | FigureName::ComplexFriction => {
+            let (key, label, law) = match name {
+                FigureName::Phi => ("packing_fraction", "φ", Some(("phi", true))),
+                FigureName::Contacts => ("contact_number", "Z", Some(("Z", true))),
+                FigureName::NematicOrder => ("nematic_order", "S2", None),
+                _ => ("stress_ratio", "|μ*|", Some(("mu_sym", false))),
+            };
+            for (tag, mu) in [("(a) frictional, μp = 0.4", 0.4), ("(b) frictionless, μp = 0", 0.0)]
+            {
+                let mut panel = Panel {
+                    title: tag.to_string(),
+                    x_label: "J'".into(),
+                    y_label: label.into(),
+                    log_x: true,
+                    legend_upper_right: name != FigureName::ComplexFriction,
+                    ..Default::default()
+                };
+                let mine: Vec<&FigurePoint> =
+                    points.iter().filter(|p| (p.friction - mu).abs() < 1e-9).collect();
+                let mut amplitudes: Vec<f64> = mine.iter().map(|p| p.strain_amplitude).collect();
+                amplitudes.sort_by(f64::total_cmp);
+                amplitudes.dedup();
+                for (ci, g0) in amplitudes.iter().enumerate() {
+                    for pre in [true, false] {
+                        // Seeds of the same point are averaged: x the mean measured J', y the
+                        // mean, its error from the runs' errors (or their spread if larger).
+                        let mut by_j: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
+                        for p in
+                            mine.iter().filter(|p| p.strain_amplitude == *g0 && p.presheared == pre)
+                        {
+                            if let (Some(j), Some(&(v, e))) =
+                                (p.steady.get("viscous_number"), p.steady.get(key))
+                            {
+                                by_j.entry(p.nominal_viscous_number.to_bits())
+                                    .or_default()
+                                    .push((j.0, v, e));
+                            }
+                        }
+                        let mut pts: Vec<(f64, f64, f64)> =
+                            by_j.values().map(|runs| mean_of_runs(runs)).collect();
+                        if pts.is_empty() {
+                            continue;
+                        }
+                        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                        let series =
+                            format!("γ0 = {g0} ({})", if pre { "pre-sheared" } else { "random" });
+                        for (x, y, e) in &pts {
+                            let _ = writeln!(csv, "{fig},{mu},\"{series}\",{x},{y},{e}");
+                        }
+                        report.points += pts.len();
+                        panel.series.push(Series {
+                            label: series,
+                            x: pts.iter().map(|p| p.0).collect(),
+                            y: pts.iter().map(|p| p.1).collect(),
+                            y_err: pts.iter().map(|p| p.2).collect(),
+                            colour: PALETTE[ci % PALETTE.len()],
+                            markers: true,
+                            open: pre,
+                        });
+                    }
+                }
+                if let (Some(fits), Some((law_key, minus))) = (&fits, law) {
+                    let key = format!("{law_key}, μp = {}", if mu > 0.0 { "0.4" } else { "0" });
+                    if let Some([c, a, n]) = steady_law(fits, &key) {
+                        let xs: Vec<f64> =
+                            (0..=60).map(|k| 10f64.powf(-3.0 + 3.0 * k as f64 / 60.0)).collect();
+                        let ys = xs
+                            .iter()
+                            .map(
+                                |j| if minus { c - a * j.powf(1.0 / n) } else { c + a * j.powf(n) },
+                            )
+                            .collect();
+                        panel.series.push(Series {
+                            label: "steady shear (this model's fit)".into(),
+                            x: xs,
+                            y: ys,
+                            colour: (150, 150, 150),
+                            ..Default::default()
+                        });
+                    }
+                }
+                panels.push(panel);
+            }
+        }
+        FigureName::KappaFriction | FigureName::KappaAmplitude => {
+            let friction_axis = name == FigureName::KappaFriction;
+            let mut panel = Panel {
+                title: if friction_axis {
+                    "κ⁻¹(S2), pre-sheared, normalised at the largest μp".into()
+                } else {
+                    "κ⁻¹(S2), pre-sheared, μp = 0, normalised at the largest γ0".into()
+                },
+                x_label: if friction_axis { "μp".into() } else { "γ0".into() },
+                y_label: "κ⁻¹ / κ⁻¹(ref)".into(),
+                log_x: true,
+                log_y: true,
+                legend_upper_right: true,
+                ..Default::default()
+            };
+            let chosen: Vec<&FigurePoint> = points
+                .iter()
+                .filter(|p| p.presheared && (friction_axis || p.friction == 0.0))
+                .collect();
+            let mut js: Vec<f64> = chosen.iter().map(|p| p.nominal_viscous_number).collect();
+            js.sort_by(f64::total_cmp);
+            js.dedup();
+            for (ci, j) in js.iter().enumerate() {
+                let pts: Vec<(f64, f64, f64)> = chosen
+                    .iter()
+                    .filter(|p| p.nominal_viscous_number == *j)
+                    .filter_map(|p| {
+                        let (k, e) = p.kappa_inv_s2?;
+                        Some((if friction_axis { p.friction } else { p.strain_amplitude }, k, e))
+                    })
+                    .filter(|p| p.0 > 0.0)
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                // Seeds at the same abscissa are averaged.
+                let mut by_x: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
+                for p in pts {
+                    by_x.entry(p.0.to_bits()).or_default().push(p);
+                }
+                let mut pts: Vec<(f64, f64, f64)> =
+                    by_x.values().map(|r| mean_of_runs(r)).collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let reference = pts.last().map(|p| p.1).unwrap_or(1.0);
+                let (x, y, e): (Vec<f64>, Vec<f64>, Vec<f64>) = pts
+                    .iter()
+                    .map(|p| (p.0, p.1 / reference, p.2 / reference))
+                    .fold((vec![], vec![], vec![]), |mut acc, (a, b, c)| {
+                        acc.0.push(a);
+                        acc.1.push(b);
+                        acc.2.push(c);
+                        acc
+                    });
+                let series = format!("J' = {j}");
+                for k in 0..x.len() {
+                    let _ = writeln!(csv, "{fig},,\"{series}\",{},{},{}", x[k], y[k], e[k]);
+                }
+                report.points += x.len();
+                if let Some((a, beta, err)) = fit_power_law(&x, &y, &e) {
+                    let what = if friction_axis { "μp" } else { "γ0" };
+                    report.fits.push(format!(
+                        "J' = {j}: κ⁻¹/κ⁻¹(ref) = {a:.3} {what}^−β + 1, β = {beta:.2} ± {err:.2} ({} points)",
+                        x.len()
+                    ));
+                    let (lo, hi) = (x[0], x[x.len() - 1]);
+                    let xs: Vec<f64> =
+                        (0..=40).map(|k| lo * (hi / lo).powf(k as f64 / 40.0)).collect();
+                    let ys = xs.iter().map(|v| a * v.powf(-beta) + 1.0).collect();
+                    panel.series.push(Series {
+                        label: format!("fit, β = {beta:.2} ± {err:.2}"),
+                        x: xs,
+                        y: ys,
+                        colour: PALETTE[ci % PALETTE.len()],
+                        ..Default::default()
+                    });
+                }
+                panel.series.push(Series {
+                    label: series,
+                    x,
+                    y,
+                    y_err: e,
+                    colour: PALETTE[ci % PALETTE.len()],
+                    markers: true,
+                    open: true,
+                });
+            }
+            panels.push(panel);
+        }
+    }
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let grid = (1, panels.len());
+    let size = (700 * panels.len() as u32, 560);
+    plot_png(out, size, &panels, grid)?;
+    let svg = out.with_extension("svg");
+    plot_svg(&svg, size, &panels, grid)?;
+    let csv_path = out.with_extension("csv");
+    std::fs::write(&csv_path, csv).with_context(|| format!("writing {}", csv_path.display()))?;
+    report.files = vec![out.to_path_buf(), svg, csv_path];
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_power_law_fit_recovers_its_exponent() {
+        let x = [0.02, 0.05, 0.1, 0.2, 0.4, 1.0, 2.0];
+        let y: Vec<f64> = x.iter().map(|v: &f64| 0.4 * v.powf(-3.0) + 1.0).collect();
+        let e: Vec<f64> = y.iter().map(|v| 0.02 * v).collect();
+        let (a, beta, err) = fit_power_law(&x, &y, &e).unwrap();
+        assert!((beta - 3.0).abs() < 0.01, "β = {beta}");
+        assert!((a - 0.4).abs() < 0.01, "a = {a}");
+        assert!(err > 0.0 && err < 0.1, "error {err}");
+    }
+}
