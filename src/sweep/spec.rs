@@ -341,6 +341,8 @@ pub fn format_slurm_time(secs: u64) -> String {
 pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
     ("tiny", include_str!("../../presets/sweeps/tiny.toml")),
     ("friction-amplitude", include_str!("../../presets/sweeps/friction-amplitude.toml")),
+    ("paper-lite-fig2", include_str!("../../presets/sweeps/paper-lite-fig2.toml")),
+    ("paper-lite-fig3", include_str!("../../presets/sweeps/paper-lite-fig3.toml")),
     ("paper-fig2", include_str!("../../presets/sweeps/paper-fig2.toml")),
     ("paper-fig3", include_str!("../../presets/sweeps/paper-fig3.toml")),
 ];
