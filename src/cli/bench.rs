@@ -5,7 +5,8 @@
 //! stiffened to the target — then runs oscillatory shear at γ0 = 0.1, J' = 0.1 for a short
 //! untimed warm-up and `--steps` timed steps, and prints one JSON object per case on stdout:
 //! `particles`, `aspect_ratio`, `friction`, `threads`, `steps`, `wall_secs`,
-//! `particle_steps_per_sec` (mobile particles × steps / wall time), `mean_contacts` (contacts per
+//! `particle_steps_per_sec` (mobile particles × steps / wall time; with `--reference-msteps X`
+//! also `reference_ratio`, its ratio to X million, e.g. LAMMPS run beside), `mean_contacts` (contacts per
 //! force evaluation) and a `profile` of where the time went. Options take comma-separated lists;
 //! the cases are their product. Large N (multiples of 1000 above 2000) are made by replicating
 //! a prepared 1000-particle packing along the periodic x direction.
@@ -51,6 +52,10 @@ pub struct BenchArgs {
     /// Verlet-list skin (d̄) during the timed run (default: the model's).
     #[arg(long)]
     pub skin: Option<f64>,
+    /// A reference throughput in million particle-steps/s (e.g. LAMMPS `in.discs2d` run beside
+    /// on the same core): each case then reports `reference_ratio` = its median / this.
+    #[arg(long, value_name = "X")]
+    pub reference_msteps: Option<f64>,
     /// Where prepared packings are cached.
     #[arg(long, default_value = ".arrest-cache")]
     pub cache: PathBuf,
@@ -233,6 +238,11 @@ fn run_case(
 
 /// Run the benchmark cases.
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(x) = args.reference_msteps
+        && !(x > 0.0 && x.is_finite())
+    {
+        return Err(UsageError(format!("--reference-msteps {x}: must be > 0")).into());
+    }
     for &n in &args.particles {
         if n < 1 {
             return Err(UsageError("--particles must be at least 1".into()).into());
@@ -267,7 +277,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
         for &alpha in &args.aspect_ratio {
             for &mu in &args.friction {
                 for &threads in &args.threads {
-                    let result = run_case(&args, n, alpha, mu, threads)?;
+                    let mut result = run_case(&args, n, alpha, mu, threads)?;
+                    if let Some(reference) = args.reference_msteps {
+                        let rate = result["particle_steps_per_sec"].as_f64().unwrap_or(f64::NAN);
+                        result["reference_msteps"] = json!(reference);
+                        result["reference_ratio"] = json!(rate / (reference * 1e6));
+                    }
                     println!("{result}");
                 }
             }
