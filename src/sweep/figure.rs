@@ -10,6 +10,8 @@
 //! - `phi`, `contacts`, `nematic-order`, `complex-friction`: φ, Z, S2, |μ*| against the measured
 //!   J' (SI figures), (a) μp = 0.4, (b) μp = 0; with `--steady FITS` (e.g.
 //!   docs/validation/steady_curves.fits.json) the steady-shear laws of this model in grey.
+//! - `viscosity`: |η*|/η_f against φ and against Z (Fig. 3), with the steady-shear curve
+//!   η = μ(J)/J against φ(J) or Z(J) from the fits.
 //! - `kappa-friction`: κ⁻¹ of S2 (pre-sheared) against μp at each J', normalised by its value
 //!   at the largest μp, with the fit κ⁻¹ = a μp^−β + 1 (Fig. 2; the paper: β = 3.1 ± 0.3).
 //! - `kappa-amplitude`: the same against γ0 at μp = 0, normalised at the largest γ0 (SI).
@@ -35,6 +37,8 @@ pub enum FigureName {
     NematicOrder,
     /// |μ*| against J'.
     ComplexFriction,
+    /// |η*|/η_f against φ and against Z (Fig. 3).
+    Viscosity,
     /// κ⁻¹(S2) against μp (Fig. 2).
     KappaFriction,
     /// κ⁻¹(S2) against γ0 at μp = 0.
@@ -291,6 +295,86 @@ pub fn draw(
                 panels.push(panel);
             }
         }
+        FigureName::Viscosity => {
+            // (a, b) |η*| against φ, (c, d) against Z; the steady-shear curve is the fitted
+            // laws taken together, η = μ(J)/J against φ(J) or Z(J), for 10⁻³ ≤ J ≤ 1.
+            for (xkey, xlabel, law_x) in
+                [("packing_fraction", "φ", "phi"), ("contact_number", "Z", "Z")]
+            {
+                for (tag, mu) in [("frictional, μp = 0.4", 0.4), ("frictionless, μp = 0", 0.0)] {
+                    let mut panel = Panel {
+                        title: format!("|η*|/η_f against {xlabel}, {tag}"),
+                        x_label: xlabel.into(),
+                        y_label: "|η*|/η_f".into(),
+                        log_y: true,
+                        legend_upper_right: false,
+                        ..Default::default()
+                    };
+                    let mine: Vec<&FigurePoint> =
+                        points.iter().filter(|p| (p.friction - mu).abs() < 1e-9).collect();
+                    let mut amplitudes: Vec<f64> =
+                        mine.iter().map(|p| p.strain_amplitude).collect();
+                    amplitudes.sort_by(f64::total_cmp);
+                    amplitudes.dedup();
+                    for (ci, g0) in amplitudes.iter().enumerate() {
+                        for pre in [true, false] {
+                            let mut pts: Vec<(f64, f64, f64)> = mine
+                                .iter()
+                                .filter(|p| p.strain_amplitude == *g0 && p.presheared == pre)
+                                .filter_map(|p| {
+                                    Some((
+                                        p.steady.get(xkey)?.0,
+                                        p.steady.get("viscosity")?.0,
+                                        p.steady.get("viscosity")?.1,
+                                    ))
+                                })
+                                .collect();
+                            if pts.is_empty() {
+                                continue;
+                            }
+                            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                            let series = format!(
+                                "γ0 = {g0} ({})",
+                                if pre { "pre-sheared" } else { "random" }
+                            );
+                            for (x, y, e) in &pts {
+                                let _ =
+                                    writeln!(csv, "{fig},{xlabel} {mu},\"{series}\",{x},{y},{e}");
+                            }
+                            report.points += pts.len();
+                            panel.series.push(Series {
+                                label: series,
+                                x: pts.iter().map(|p| p.0).collect(),
+                                y: pts.iter().map(|p| p.1).collect(),
+                                y_err: pts.iter().map(|p| p.2).collect(),
+                                colour: PALETTE[ci % PALETTE.len()],
+                                markers: true,
+                                open: pre,
+                            });
+                        }
+                    }
+                    if let Some(fits) = &fits {
+                        let m = if mu > 0.0 { "0.4" } else { "0" };
+                        if let (Some([cx, ax, nx]), Some([cm, am, nm])) = (
+                            steady_law(fits, &format!("{law_x}, μp = {m}")),
+                            steady_law(fits, &format!("mu_sym, μp = {m}")),
+                        ) {
+                            let js: Vec<f64> = (0..=60)
+                                .map(|k| 10f64.powf(-3.0 + 3.0 * k as f64 / 60.0))
+                                .collect();
+                            panel.series.push(Series {
+                                label: "steady shear (this model's fits)".into(),
+                                x: js.iter().map(|j| cx - ax * j.powf(1.0 / nx)).collect(),
+                                y: js.iter().map(|j| (cm + am * j.powf(nm)) / j).collect(),
+                                colour: (150, 150, 150),
+                                ..Default::default()
+                            });
+                        }
+                    }
+                    panels.push(panel);
+                }
+            }
+        }
         FigureName::KappaFriction | FigureName::KappaAmplitude => {
             let friction_axis = name == FigureName::KappaFriction;
             let mut panel = Panel {
@@ -384,8 +468,8 @@ pub fn draw(
         std::fs::create_dir_all(parent)
             .with_context(|| format!("creating {}", parent.display()))?;
     }
-    let grid = (1, panels.len());
-    let size = (700 * panels.len() as u32, 560);
+    let grid = if panels.len() == 4 { (2, 2) } else { (1, panels.len()) };
+    let size = (700 * grid.1 as u32, 560 * grid.0 as u32);
     plot_png(out, size, &panels, grid)?;
     let svg = out.with_extension("svg");
     plot_svg(&svg, size, &panels, grid)?;
