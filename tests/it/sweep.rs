@@ -117,6 +117,17 @@ fn a_local_sweep_runs_every_point_once_and_tabulates_them() {
     let frictional = plotted.iter().find(|r| r[1] == "0.4").expect("a μp = 0.4 row");
     let y: f64 = frictional[4].parse().unwrap();
     assert!((y - 0.5 * (phi(&rows[2]) + phi(&rows[3]))).abs() < 1e-12, "mean of the seeds");
+    // Fig. 3: |η*| against φ and Z, every run a point (4 runs × 2 abscissae), all finite.
+    let eta = base.join("fig/viscosity.png");
+    ok(&["figure", "viscosity", "--from", dir.to_str().unwrap(), "--out", eta.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(eta.with_extension("csv")).unwrap();
+    let cells: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(cells.len(), 8, "{csv}");
+    assert!(
+        cells.iter().all(|r| r[3].parse::<f64>().is_ok_and(f64::is_finite)
+            && r[4].parse::<f64>().is_ok_and(|v| v > 0.0)),
+        "{csv}"
+    );
     // A point that is not finished is missing from the figure, not invented.
     std::fs::remove_file(dir.join("points/friction=0.4_seed=2/summary.json")).unwrap();
     let plotted = figure();
