@@ -133,9 +133,20 @@ where
             .draw_series(LineSeries::new(points.clone(), style))
             .map_err(|e| err(e.to_string()))?;
         if !s.label.is_empty() {
-            drawn
-                .label(&s.label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], style));
+            // The legend shows the series' marker too, so that open (pre-sheared) and filled
+            // (random) symbols of one colour are told apart.
+            let (markers, open) = (s.markers, s.open);
+            drawn.label(&s.label).legend(move |(x, y)| {
+                let marker = if open {
+                    ShapeStyle::from(&colour).stroke_width(2)
+                } else {
+                    ShapeStyle::from(&colour).filled()
+                };
+                let radius = if markers { 4 } else { 0 };
+                EmptyElement::at((x + 11, y))
+                    + PathElement::new(vec![(-11, 0), (11, 0)], style)
+                    + Circle::new((0, 0), radius, marker)
+            });
         }
         if !s.y_err.is_empty() {
             let bars: Vec<(f64, f64, f64)> =
