@@ -183,6 +183,50 @@ pub fn fit_power_law(x: &[f64], y: &[f64], e: &[f64]) -> Option<(f64, f64, f64)>
     Some((a, best, err))
 }
 
+/// One series per (γ0, preparation) of `mine` on `panel`: a colour per γ0, open symbols for
+/// pre-sheared, full for random; `rows` turns a group's points into (x, y, error). The rows go
+/// to the CSV (after `prefix`) and into the report's count.
+fn amplitude_series(
+    panel: &mut Panel,
+    mine: &[&FigurePoint],
+    rows: impl Fn(&[&FigurePoint]) -> Vec<(f64, f64, f64)>,
+    prefix: &str,
+    csv: &mut String,
+    report: &mut FigureReport,
+) {
+    let mut amplitudes: Vec<f64> = mine.iter().map(|p| p.strain_amplitude).collect();
+    amplitudes.sort_by(f64::total_cmp);
+    amplitudes.dedup();
+    for (ci, g0) in amplitudes.iter().enumerate() {
+        for pre in [true, false] {
+            let group: Vec<&FigurePoint> = mine
+                .iter()
+                .copied()
+                .filter(|p| p.strain_amplitude == *g0 && p.presheared == pre)
+                .collect();
+            let mut pts = rows(&group);
+            if pts.is_empty() {
+                continue;
+            }
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let series = format!("γ0 = {g0} ({})", if pre { "pre-sheared" } else { "random" });
+            for (x, y, e) in &pts {
+                let _ = writeln!(csv, "{prefix},\"{series}\",{x},{y},{e}");
+            }
+            report.points += pts.len();
+            panel.series.push(Series {
+                label: series,
+                x: pts.iter().map(|p| p.0).collect(),
+                y: pts.iter().map(|p| p.1).collect(),
+                y_err: pts.iter().map(|p| p.2).collect(),
+                colour: PALETTE[ci % PALETTE.len()],
+                markers: true,
+                open: pre,
+            });
+        }
+    }
+}
+
 /// Draw figure `name` from the sweeps in `dirs` into `out` (PNG; SVG and CSV beside it).
 pub fn draw(
     name: FigureName,
@@ -230,48 +274,23 @@ pub fn draw(
                 };
                 let mine: Vec<&FigurePoint> =
                     points.iter().filter(|p| (p.friction - mu).abs() < 1e-9).collect();
-                let mut amplitudes: Vec<f64> = mine.iter().map(|p| p.strain_amplitude).collect();
-                amplitudes.sort_by(f64::total_cmp);
-                amplitudes.dedup();
-                for (ci, g0) in amplitudes.iter().enumerate() {
-                    for pre in [true, false] {
-                        // Seeds of the same point are averaged: x the mean measured J', y the
-                        // mean, its error from the runs' errors (or their spread if larger).
-                        let mut by_j: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
-                        for p in
-                            mine.iter().filter(|p| p.strain_amplitude == *g0 && p.presheared == pre)
+                // Seeds of the same point are averaged: x the mean measured J', y the mean,
+                // its error from the runs' errors (or their spread if larger).
+                let average_seeds = |group: &[&FigurePoint]| {
+                    let mut by_j: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
+                    for p in group {
+                        if let (Some(j), Some(&(v, e))) =
+                            (p.steady.get("viscous_number"), p.steady.get(key))
                         {
-                            if let (Some(j), Some(&(v, e))) =
-                                (p.steady.get("viscous_number"), p.steady.get(key))
-                            {
-                                by_j.entry(p.nominal_viscous_number.to_bits())
-                                    .or_default()
-                                    .push((j.0, v, e));
-                            }
+                            by_j.entry(p.nominal_viscous_number.to_bits())
+                                .or_default()
+                                .push((j.0, v, e));
                         }
-                        let mut pts: Vec<(f64, f64, f64)> =
-                            by_j.values().map(|runs| mean_of_runs(runs)).collect();
-                        if pts.is_empty() {
-                            continue;
-                        }
-                        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                        let series =
-                            format!("γ0 = {g0} ({})", if pre { "pre-sheared" } else { "random" });
-                        for (x, y, e) in &pts {
-                            let _ = writeln!(csv, "{fig},{mu},\"{series}\",{x},{y},{e}");
-                        }
-                        report.points += pts.len();
-                        panel.series.push(Series {
-                            label: series,
-                            x: pts.iter().map(|p| p.0).collect(),
-                            y: pts.iter().map(|p| p.1).collect(),
-                            y_err: pts.iter().map(|p| p.2).collect(),
-                            colour: PALETTE[ci % PALETTE.len()],
-                            markers: true,
-                            open: pre,
-                        });
                     }
-                }
+                    by_j.values().map(|runs| mean_of_runs(runs)).collect()
+                };
+                let prefix = format!("{fig},{mu}");
+                amplitude_series(&mut panel, &mine, average_seeds, &prefix, &mut csv, &mut report);
                 if let (Some(fits), Some((law_key, minus))) = (&fits, law) {
                     let key = format!("{law_key}, μp = {}", if mu > 0.0 { "0.4" } else { "0" });
                     if let Some([c, a, n]) = steady_law(fits, &key) {
@@ -312,47 +331,17 @@ pub fn draw(
                     };
                     let mine: Vec<&FigurePoint> =
                         points.iter().filter(|p| (p.friction - mu).abs() < 1e-9).collect();
-                    let mut amplitudes: Vec<f64> =
-                        mine.iter().map(|p| p.strain_amplitude).collect();
-                    amplitudes.sort_by(f64::total_cmp);
-                    amplitudes.dedup();
-                    for (ci, g0) in amplitudes.iter().enumerate() {
-                        for pre in [true, false] {
-                            let mut pts: Vec<(f64, f64, f64)> = mine
-                                .iter()
-                                .filter(|p| p.strain_amplitude == *g0 && p.presheared == pre)
-                                .filter_map(|p| {
-                                    Some((
-                                        p.steady.get(xkey)?.0,
-                                        p.steady.get("viscosity")?.0,
-                                        p.steady.get("viscosity")?.1,
-                                    ))
-                                })
-                                .collect();
-                            if pts.is_empty() {
-                                continue;
-                            }
-                            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                            let series = format!(
-                                "γ0 = {g0} ({})",
-                                if pre { "pre-sheared" } else { "random" }
-                            );
-                            for (x, y, e) in &pts {
-                                let _ =
-                                    writeln!(csv, "{fig},{xlabel} {mu},\"{series}\",{x},{y},{e}");
-                            }
-                            report.points += pts.len();
-                            panel.series.push(Series {
-                                label: series,
-                                x: pts.iter().map(|p| p.0).collect(),
-                                y: pts.iter().map(|p| p.1).collect(),
-                                y_err: pts.iter().map(|p| p.2).collect(),
-                                colour: PALETTE[ci % PALETTE.len()],
-                                markers: true,
-                                open: pre,
-                            });
-                        }
-                    }
+                    let every_run = |group: &[&FigurePoint]| {
+                        group
+                            .iter()
+                            .filter_map(|p| {
+                                let (eta, err) = *p.steady.get("viscosity")?;
+                                Some((p.steady.get(xkey)?.0, eta, err))
+                            })
+                            .collect()
+                    };
+                    let prefix = format!("{fig},{xlabel} {mu}");
+                    amplitude_series(&mut panel, &mine, every_run, &prefix, &mut csv, &mut report);
                     if let Some(fits) = &fits {
                         let m = if mu > 0.0 { "0.4" } else { "0" };
                         if let (Some([cx, ax, nx]), Some([cm, am, nm])) = (

@@ -22,6 +22,7 @@ pub mod spec;
 
 pub use spec::{Point, SweepSpec};
 
+use crate::io::state_file::write_atomic;
 use crate::scene::UsageError;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -141,13 +142,9 @@ impl Manifest {
         serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))
     }
 
-    /// Write it atomically (a temporary file renamed over the old one).
+    /// Write it atomically ([`write_atomic`]).
     pub fn write(&self, dir: &Path) -> Result<()> {
-        let path = Manifest::path(dir);
-        let tmp = dir.join("sweep.json.tmp");
-        std::fs::write(&tmp, serde_json::to_vec_pretty(self)?)
-            .with_context(|| format!("writing {}", tmp.display()))?;
-        std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))
+        write_atomic(&Manifest::path(dir), &serde_json::to_vec_pretty(self)?)
     }
 
     /// A point's run directory.

@@ -88,8 +88,5 @@ pub fn write(dir: &Path, manifest: &Manifest) -> Result<()> {
         out.push_str(&line.join(","));
         out.push('\n');
     }
-    let path = dir.join("results.csv");
-    let tmp = dir.join("results.csv.tmp");
-    std::fs::write(&tmp, out).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, &path).with_context(|| format!("writing {}", path.display()))
+    crate::io::state_file::write_atomic(&dir.join("results.csv"), out.as_bytes())
 }
