@@ -20,10 +20,14 @@
 
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
+#[cfg(target_arch = "x86_64")]
+use super::geometry::narrow_phase::warm_normals_x4_avx2;
 use super::geometry::narrow_phase::{
-    ContactGeometry, PairWarmStart, contact_discs, contact_ellipses,
+    ContactGeometry, PairWarmStart, WarmLanesIn, WarmLanesOut, contact_discs, contact_ellipses,
+    warm_normals_x4,
 };
 use super::guards::PassReport;
+use super::lanes::LANES;
 use super::parallel;
 use super::state::Dof;
 
@@ -128,6 +132,14 @@ pub trait Shape {
         ry: f64,
         warm: PairWarmStart,
     ) -> (PairWarmStart, Option<ContactGeometry>);
+
+    /// Whether pairs already in contact are solved [`LANES`] at a time.
+    const BATCH_WARM: bool;
+
+    /// Groups of [`LANES`] pairs already in contact (the AVX2 build if `AVX2`); a lane of `out`
+    /// that is not converged must be solved with [`Shape::contact`].
+    #[inline(always)]
+    fn warm_contacts<const AVX2: bool>(_inputs: &[WarmLanesIn], _out: &mut [WarmLanesOut]) {}
 }
 
 /// Discs: δ = r_i + r_j − |r| exactly, no warm start needed.
@@ -136,6 +148,8 @@ pub struct Discs;
 pub struct Ellipses;
 
 impl Shape for Discs {
+    const BATCH_WARM: bool = false;
+
     #[inline(always)]
     fn contact(
         bi: &Ellipse,
@@ -150,6 +164,22 @@ impl Shape for Discs {
 }
 
 impl Shape for Ellipses {
+    const BATCH_WARM: bool = true;
+
+    #[inline(always)]
+    fn warm_contacts<const AVX2: bool>(inputs: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            // SAFETY: AVX2 is set only on the path that checked `lanes::avx2()`.
+            #[allow(unsafe_code)]
+            unsafe {
+                warm_normals_x4_avx2(inputs, out)
+            };
+            return;
+        }
+        warm_normals_x4(inputs, out);
+    }
+
     #[inline(always)]
     fn contact(
         bi: &Ellipse,
@@ -223,6 +253,8 @@ impl PairPass<'_> {
         .unwrap_or_default()
     }
 
+    /// One thread's range of pairs. Ellipses take the AVX2 build of the same code when the
+    /// processor has it (the results are identical: see [`lanes`](super::lanes)).
     fn chunk<S: Shape, const FRICTION: bool>(
         &self,
         base: usize,
@@ -230,85 +262,194 @@ impl PairPass<'_> {
         contact: &mut [PairContact],
         warm_out: &mut [PairWarmStart],
     ) -> PassReport {
+        #[cfg(target_arch = "x86_64")]
+        if S::BATCH_WARM && super::lanes::avx2() {
+            // SAFETY: `avx2()` checked that this processor runs AVX2.
+            #[allow(unsafe_code)]
+            return unsafe { self.chunk_avx2::<S, FRICTION>(base, force, contact, warm_out) };
+        }
+        self.chunk_body::<S, FRICTION, false>(base, force, contact, warm_out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn chunk_avx2<S: Shape, const FRICTION: bool>(
+        &self,
+        base: usize,
+        force: &mut [PairForce],
+        contact: &mut [PairContact],
+        warm_out: &mut [PairWarmStart],
+    ) -> PassReport {
+        self.chunk_body::<S, FRICTION, true>(base, force, contact, warm_out)
+    }
+
+    /// The pairs of a range in blocks of [`BLOCK`]: each pair is classified in order (far apart,
+    /// warm contact, or the rest); the rest are solved at once, the block's warm contacts after
+    /// it, [`LANES`] at a time through [`Shape::warm_contacts`]. Every pair's result depends on
+    /// its own inputs only, so the order changes nothing.
+    #[inline(always)]
+    fn chunk_body<S: Shape, const FRICTION: bool, const AVX2: bool>(
+        &self,
+        base: usize,
+        force: &mut [PairForce],
+        contact: &mut [PairContact],
+        warm_out: &mut [PairWarmStart],
+    ) -> PassReport {
         let mut report = PassReport::default();
-        let kn = self.normal_stiffness;
-        let kt = self.tangential_stiffness;
-        let cap_per_overlap = self.friction * kn / kt;
-        for off in 0..force.len() {
-            let k = base + off;
-            let i = self.pairs.i[k] as usize;
-            let j = self.pairs.j[k] as usize;
-            let bi = &self.bodies[i];
-            let bj = &self.bodies[j];
-            let rx = bj.x + self.pairs.shift[k] - bi.x;
-            let ry = bj.y - bi.y;
-            let warm_in = self.warm_in[k];
-            let reach = bi.a + bj.a;
-            if rx * rx + ry * ry >= reach * reach {
-                // Bounding circles apart.
-                force[off] = PairForce::default();
-                warm_out[off] = warm_in.opened();
-                continue;
+        let mut queue = [0_u32; BLOCK];
+        let mut queue_rx = [0.0_f64; BLOCK];
+        let mut queue_ry = [0.0_f64; BLOCK];
+        let mut inputs = [WarmLanesIn::default(); BLOCK / LANES];
+        let mut solved = [WarmLanesOut::default(); BLOCK / LANES];
+        let len = force.len();
+        let mut start = 0;
+        while start < len {
+            let end = (start + BLOCK).min(len);
+            let mut queued = 0;
+            for off in start..end {
+                let k = base + off;
+                let bi = &self.bodies[self.pairs.i[k] as usize];
+                let bj = &self.bodies[self.pairs.j[k] as usize];
+                let rx = bj.x + self.pairs.shift[k] - bi.x;
+                let ry = bj.y - bi.y;
+                let warm_in = self.warm_in[k];
+                let reach = bi.a + bj.a;
+                if rx * rx + ry * ry >= reach * reach {
+                    // Bounding circles apart.
+                    force[off] = PairForce::default();
+                    warm_out[off] = warm_in.opened();
+                    continue;
+                }
+                if S::BATCH_WARM && warm_in.in_contact() {
+                    queue[queued] = off as u32;
+                    queue_rx[queued] = rx;
+                    queue_ry[queued] = ry;
+                    queued += 1;
+                    continue;
+                }
+                let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);
+                let out = PairOut { force, contact, warm_out, report: &mut report };
+                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, out);
             }
-            let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);
-            warm_out[off] = warm;
-            let Some(g) = geometry else {
-                force[off] = PairForce::default();
-                continue;
+            // The block's warm contacts, LANES at a time; a short last group repeats its
+            // first pair in the spare lanes (computed, never used).
+            let groups = queued.div_ceil(LANES);
+            let slot = |g: usize, l: usize| {
+                let q = g * LANES + l;
+                if q < queued { q } else { g * LANES }
             };
-            report.contacts += 1;
-            let fn_mag = kn * g.overlap;
-            let mut fx = fn_mag * g.nx;
-            let mut fy = fn_mag * g.ny;
-            let mut c = PairContact {
-                rx,
-                ry,
-                overlap: g.overlap,
-                nx: g.nx,
-                ny: g.ny,
-                cx: g.cx,
-                cy: g.cy,
-                spring: 0.0,
-            };
-            if FRICTION {
-                let xi = match &self.springs {
-                    SpringInput::None => 0.0,
-                    SpringInput::State(xi) => xi[k],
-                    SpringInput::Predicted { stage0, velocity, dt } => {
-                        if stage0.warm[k].in_contact() {
-                            let c0 = &stage0.contact[k];
-                            c0.spring + dt * slip_rate(c0, &velocity[i], &velocity[j])
-                        } else {
-                            // New at this stage: stretched since it began, at the first stage's
-                            // velocities.
-                            let (vi, vj) = (&velocity[i], &velocity[j]);
-                            contact_age(c.overlap, approach_rate(&c, vi, vj), *dt)
-                                * slip_rate(&c, vi, vj)
-                        }
-                    }
-                };
-                let cap = cap_per_overlap * g.overlap;
-                c.spring = xi.clamp(-cap, cap);
-                let ft = kt * c.spring;
-                fx -= ft * g.ny;
-                fy += ft * g.nx;
+            for (g, lanes) in inputs[..groups].iter_mut().enumerate() {
+                for l in 0..LANES {
+                    let q = slot(g, l);
+                    let k = base + queue[q] as usize;
+                    let bi = &self.bodies[self.pairs.i[k] as usize];
+                    let bj = &self.bodies[self.pairs.j[k] as usize];
+                    lanes.set(l, bi, bj, queue_rx[q], queue_ry[q], self.warm_in[k].normal());
+                }
             }
-            // (c − r_i) × f on i; (c − r_j) × (−f) on j with c − r_j = (c − r_i) − r.
-            let torque_i = g.cx * fy - g.cy * fx;
-            let torque_j = (g.cy - ry) * fx - (g.cx - rx) * fy;
-            force[off] = PairForce { fx, fy, torque_i, torque_j };
-            contact[off] = c;
-            // Largest δn/(b_i + b_j), dividing only when it grows.
-            let scale = bi.b + bj.b;
-            if g.overlap > report.max_overlap_ratio * scale {
-                report.max_overlap_ratio = g.overlap / scale;
+            S::warm_contacts::<AVX2>(&inputs[..groups], &mut solved[..groups]);
+            for q in 0..queued {
+                let (off, rx, ry) = (queue[q] as usize, queue_rx[q], queue_ry[q]);
+                let k = base + off;
+                let (warm, geometry) = solved[q / LANES].lane(q % LANES).unwrap_or_else(|| {
+                    let bi = &self.bodies[self.pairs.i[k] as usize];
+                    let bj = &self.bodies[self.pairs.j[k] as usize];
+                    S::contact(bi, bj, rx, ry, self.warm_in[k])
+                });
+                let out = PairOut { force, contact, warm_out, report: &mut report };
+                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, out);
             }
-            if !(fx.is_finite() && fy.is_finite() && torque_i.is_finite() && torque_j.is_finite()) {
-                report.nonfinite = true;
-            }
+            start = end;
         }
         report
     }
+
+    /// The forces, spring, torques and outputs of pair k (at `off` in the range) from its
+    /// narrow-phase result.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn finish<const FRICTION: bool>(
+        &self,
+        k: usize,
+        off: usize,
+        rx: f64,
+        ry: f64,
+        warm: PairWarmStart,
+        geometry: Option<ContactGeometry>,
+        out: PairOut<'_>,
+    ) {
+        out.warm_out[off] = warm;
+        let Some(g) = geometry else {
+            out.force[off] = PairForce::default();
+            return;
+        };
+        let report = out.report;
+        let kn = self.normal_stiffness;
+        let kt = self.tangential_stiffness;
+        report.contacts += 1;
+        let fn_mag = kn * g.overlap;
+        let mut fx = fn_mag * g.nx;
+        let mut fy = fn_mag * g.ny;
+        let mut c = PairContact {
+            rx,
+            ry,
+            overlap: g.overlap,
+            nx: g.nx,
+            ny: g.ny,
+            cx: g.cx,
+            cy: g.cy,
+            spring: 0.0,
+        };
+        let i = self.pairs.i[k] as usize;
+        let j = self.pairs.j[k] as usize;
+        if FRICTION {
+            let xi = match &self.springs {
+                SpringInput::None => 0.0,
+                SpringInput::State(xi) => xi[k],
+                SpringInput::Predicted { stage0, velocity, dt } => {
+                    if stage0.warm[k].in_contact() {
+                        let c0 = &stage0.contact[k];
+                        c0.spring + dt * slip_rate(c0, &velocity[i], &velocity[j])
+                    } else {
+                        // New at this stage: stretched since it began, at the first stage's
+                        // velocities.
+                        let (vi, vj) = (&velocity[i], &velocity[j]);
+                        contact_age(c.overlap, approach_rate(&c, vi, vj), *dt)
+                            * slip_rate(&c, vi, vj)
+                    }
+                }
+            };
+            let cap = self.friction * kn / kt * g.overlap;
+            c.spring = xi.clamp(-cap, cap);
+            let ft = kt * c.spring;
+            fx -= ft * g.ny;
+            fy += ft * g.nx;
+        }
+        // (c − r_i) × f on i; (c − r_j) × (−f) on j with c − r_j = (c − r_i) − r.
+        let torque_i = g.cx * fy - g.cy * fx;
+        let torque_j = (g.cy - ry) * fx - (g.cx - rx) * fy;
+        out.force[off] = PairForce { fx, fy, torque_i, torque_j };
+        out.contact[off] = c;
+        // Largest δn/(b_i + b_j), dividing only when it grows.
+        let scale = self.bodies[i].b + self.bodies[j].b;
+        if g.overlap > report.max_overlap_ratio * scale {
+            report.max_overlap_ratio = g.overlap / scale;
+        }
+        if !(fx.is_finite() && fy.is_finite() && torque_i.is_finite() && torque_j.is_finite()) {
+            report.nonfinite = true;
+        }
+    }
+}
+
+/// Pairs per block of a pair range (the warm contacts of a block are batched).
+const BLOCK: usize = 64;
+
+/// Where [`PairPass::finish`] writes.
+struct PairOut<'o> {
+    force: &'o mut [PairForce],
+    contact: &'o mut [PairContact],
+    warm_out: &'o mut [PairWarmStart],
+    report: &'o mut PassReport,
 }
 
 /// End-of-step springs: ξ_{n+1} = ξ0 + δt (v_t0 + v_t1)/2 (Heun, `stage1` given) or ξ0 + δt v_t0

@@ -21,6 +21,7 @@
 //! - [`evaluated`]: [`Evaluated`], the read-only view measurements take.
 //! - [`preparation`]: random and pre-sheared packings.
 //! - [`parallel`]: deterministic chunked parallelism.
+//! - [`lanes`]: four-lane f64 arithmetic for the batched contact kernel.
 
 pub mod contact_law;
 pub mod drag;
@@ -30,6 +31,7 @@ pub mod evaluated;
 pub mod geometry;
 pub mod guards;
 pub mod hash;
+pub mod lanes;
 mod model;
 pub mod motion;
 pub mod parallel;

@@ -80,20 +80,20 @@ pub fn body_of(p: &Pose, a: f64, b: f64) -> Ellipse {
 
 /// Sum of the contact forces and torques on particle p over its incident pairs, in pair order
 /// (the same order whatever the thread count). Pairs not in contact contribute exact zeros.
+///
+/// Branch-free: whether p is a pair's i or j is random along the list, and a branch on it was
+/// mispredicted about every other entry. On the j side the force is added with its sign bit
+/// flipped, which is `f − o` exactly (IEEE subtraction is addition of the negation).
 #[inline]
 pub fn gather(force: &[PairForce], pairs: &PairList, p: usize) -> Dof {
     let mut f = Dof::default();
     for &e in pairs.incident(p) {
         let o = &force[(e >> 1) as usize];
-        if e & 1 == 0 {
-            f.x += o.fx;
-            f.y += o.fy;
-            f.theta += o.torque_i;
-        } else {
-            f.x -= o.fx;
-            f.y -= o.fy;
-            f.theta += o.torque_j;
-        }
+        let side = (e & 1) as usize;
+        let flip = (side as u64) << 63;
+        f.x += f64::from_bits(o.fx.to_bits() ^ flip);
+        f.y += f64::from_bits(o.fy.to_bits() ^ flip);
+        f.theta += [o.torque_i, o.torque_j][side];
     }
     f
 }

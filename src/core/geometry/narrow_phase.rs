@@ -24,6 +24,7 @@
 //! The contact point is the midpoint (p_i + p_j)/2 of the two support points.
 
 use super::ellipse::Ellipse;
+use crate::core::lanes::{F4, LANES};
 
 /// Perram–Wertheim Newton stops when the step in λ is below this.
 pub const PW_LAMBDA_TOLERANCE: f64 = 1e-10;
@@ -307,6 +308,160 @@ pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
     (rx * k, ry * k)
 }
 
+/// The inputs of [`warm_normals_x4`]: [`LANES`] pairs already in contact, as lanes.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WarmLanesIn {
+    m11i: F4,
+    m12i: F4,
+    m22i: F4,
+    tr_i: F4,
+    m11j: F4,
+    m12j: F4,
+    m22j: F4,
+    tr_j: F4,
+    rx: F4,
+    ry: F4,
+    ux: F4,
+    uy: F4,
+}
+
+impl WarmLanesIn {
+    /// Lane `l`: bodies i and j, r = r_j − r_i, and the pair's warm start (in contact).
+    #[inline(always)]
+    pub fn set(&mut self, l: usize, ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, u: (f64, f64)) {
+        (self.m11i.0[l], self.m12i.0[l], self.m22i.0[l]) = (ei.m11, ei.m12, ei.m22);
+        (self.m11j.0[l], self.m12j.0[l], self.m22j.0[l]) = (ej.m11, ej.m12, ej.m22);
+        (self.tr_i.0[l], self.tr_j.0[l]) = (ei.trace(), ej.trace());
+        (self.rx.0[l], self.ry.0[l]) = (rx, ry);
+        (self.ux.0[l], self.uy.0[l]) = u;
+    }
+}
+
+/// The results of [`warm_normals_x4`], as lanes.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WarmLanesOut {
+    depth: F4,
+    ux: F4,
+    uy: F4,
+    cx: F4,
+    cy: F4,
+    converged: [bool; LANES],
+}
+
+impl WarmLanesOut {
+    /// Lane `l` as [`contact_ellipses`] would return it, or `None` if its first common-normal
+    /// iteration did not converge (the caller then runs [`contact_ellipses`]).
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> Option<(PairWarmStart, Option<ContactGeometry>)> {
+        if !self.converged[l] {
+            return None;
+        }
+        let (ux, uy) = (self.ux.0[l], self.uy.0[l]);
+        Some(if self.depth.0[l] > 0.0 {
+            let geometry = ContactGeometry {
+                overlap: self.depth.0[l],
+                nx: -ux,
+                ny: -uy,
+                cx: self.cx.0[l],
+                cy: self.cy.0[l],
+            };
+            (PairWarmStart::contact(ux, uy), Some(geometry))
+        } else {
+            (PairWarmStart::COLD, None)
+        })
+    }
+}
+
+/// [`LANES`] pairs already in contact, each warm-started from its last normal: one common-normal
+/// evaluation per lane, the same operations in the same order as the first iteration of
+/// [`common_normal`] and its second-order finish, so a lane's result is that function's bit for
+/// bit. A lane whose first iteration has not converged (the normal turned by more than
+/// [`NORMAL_ANGLE_TOLERANCE`] since the last evaluation, a few per cent of contacts) is marked
+/// so: the caller runs the scalar [`contact_ellipses`] on it, which starts from the same
+/// normal and so repeats this first iteration exactly before going on.
+///
+/// A whole block of groups goes through memory ([`WarmLanesIn`], [`WarmLanesOut`]) in one call
+/// that is not inlined: whole-lane loads and stores are what lets LLVM compile every operation
+/// to one packed instruction, the inputs are in memory before the loop starts (no
+/// store-to-load forwarding stall on gathered lanes), and the out-of-order core overlaps one
+/// group's square roots and divisions with the next group's.
+#[inline(never)]
+pub fn warm_normals_x4(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
+    for (i, o) in inp.iter().zip(out.iter_mut()) {
+        warm_normals_lanes(i, o);
+    }
+}
+
+/// [`warm_normals_x4`] compiled for AVX2 (four lanes per instruction).
+///
+/// # Safety
+/// The processor must run AVX2 ([`crate::core::lanes::avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+pub fn warm_normals_x4_avx2(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
+    for (i, o) in inp.iter().zip(out.iter_mut()) {
+        warm_normals_lanes(i, o);
+    }
+}
+
+#[inline(always)]
+fn warm_normals_lanes(inp: &WarmLanesIn, out: &mut WarmLanesOut) {
+    let WarmLanesIn { m11i, m12i, m22i, tr_i, m11j, m12j, m22j, tr_j, rx, ry, ux, uy } = *inp;
+    // As in common_normal (Ellipse::mul, then the quadratic forms).
+    let (mix, miy) = (m11i * ux + m12i * uy, m12i * ux + m22i * uy);
+    let (mjx, mjy) = (m11j * ux + m12j * uy, m12j * ux + m22j * uy);
+    let qi = ux * mix + uy * miy;
+    let qj = ux * mjx + uy * mjy;
+    let pi = -uy * mix + ux * miy;
+    let pj = -uy * mjx + ux * mjy;
+    let hi = qi.sqrt();
+    let hj = qj.sqrt();
+    let inv_hi = 1.0 / hi;
+    let inv_hj = 1.0 / hj;
+    let inv_qi = inv_hi * inv_hi;
+    let inv_qj = inv_hj * inv_hj;
+    let ur = ux * rx + uy * ry;
+    let upr = -uy * rx + ux * ry;
+    let gi = pi * inv_hi;
+    let gj = pj * inv_hj;
+    let d1 = gi + gj - upr;
+    let d2 = (tr_i - 2.0 * qi - pi * gi * inv_hi) * inv_hi
+        + (tr_j - 2.0 * qj - pj * gj * inv_hj) * inv_hj
+        + ur;
+    let step = -d1 / d2;
+    let depth = hi + hj - ur;
+    let cx = 0.5 * (mix * inv_hi + rx - mjx * inv_hj);
+    let cy = 0.5 * (miy * inv_hi + ry - mjy * inv_hj);
+    // The converged finish (second order in the last angle step).
+    let depth = depth + 0.5 * d1 * step;
+    let (mpix, mpiy) = (m11i * -uy + m12i * ux, m12i * -uy + m22i * ux);
+    let (mpjx, mpjy) = (m11j * -uy + m12j * ux, m12j * -uy + m22j * ux);
+    let si = pi * inv_qi * inv_hi;
+    let sj = pj * inv_qj * inv_hj;
+    let dcx = 0.5 * ((mpix * inv_hi - mix * si) - (mpjx * inv_hj - mjx * sj));
+    let dcy = 0.5 * ((mpiy * inv_hi - miy * si) - (mpjy * inv_hj - mjy * sj));
+    // rotate_unit's small-angle branch (|step| < NORMAL_ANGLE_TOLERANCE < 10⁻³ here).
+    const SIXTH: f64 = 1.0 / 6.0;
+    const TWENTIETH: f64 = 1.0 / 20.0;
+    const TWELFTH: f64 = 1.0 / 12.0;
+    let a2 = step * step;
+    let s = step * (1.0 - a2 * SIXTH * (1.0 - a2 * TWENTIETH));
+    let c = 1.0 - 0.5 * a2 * (1.0 - a2 * TWELFTH);
+    let (rux, ruy) = (c * ux - s * uy, s * ux + c * uy);
+    let k = 1.5 - 0.5 * (rux * rux + ruy * ruy);
+    out.depth = depth;
+    out.ux = rux * k;
+    out.uy = ruy * k;
+    out.cx = cx + step * dcx;
+    out.cy = cy + step * dcy;
+    // Newton (f'' > 0 and a step within NORMAL_MAX_STEP), and a step below the tolerance.
+    let positive = d2.gt(F4::splat(0.0));
+    let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
+    let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
+    out.converged = std::array::from_fn(|l| positive[l] && small[l] && tiny[l]);
+}
+
 /// Contact of two ellipses with r = r_j − r_i (through the periodic image). Returns the updated
 /// warm start and the contact geometry if they overlap. The caller has already checked that the
 /// bounding circles (radii a_i, a_j) overlap.
@@ -466,5 +621,70 @@ mod tests {
         assert!((g.overlap - 0.01).abs() < 1e-12);
         assert!((g.nx + 1.0).abs() < 1e-12 && g.ny.abs() < 1e-12);
         assert!((g.cx - 0.995).abs() < 1e-12);
+    }
+
+    #[test]
+    fn batched_warm_contacts_match_the_scalar_path_bit_for_bit() {
+        use crate::core::rng::Rng;
+        let mut rng = Rng::new(11);
+        let (mut inputs, mut cases) = (Vec::new(), Vec::new());
+        let mut lanes = WarmLanesIn::default();
+        while cases.len() < 4 * 64 {
+            // A random overlapping pair, solved cold, then moved slightly: the warm start of a
+            // persisting contact one step later.
+            let ei = Ellipse::new(
+                0.0,
+                0.0,
+                rng.range(0.5, 1.5),
+                rng.range(0.2, 0.5),
+                rng.range(-3.0, 3.0),
+            );
+            let (a, b) = (rng.range(0.5, 1.5), rng.range(0.2, 0.5));
+            let dir = rng.range(-3.0, 3.0);
+            let dist = rng.range(0.5, 1.5);
+            let (rx, ry) = (dist * dir.cos(), dist * dir.sin());
+            let tj = rng.range(-3.0, 3.0);
+            let ej = Ellipse::new(rx, ry, a, b, tj);
+            let (warm, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+            if g.is_none() {
+                continue;
+            }
+            let nudge = rng.range(-1e-6, 1e-6);
+            let ej = Ellipse::new(rx + nudge, ry, a, b, tj + nudge);
+            let l = cases.len() % LANES;
+            lanes.set(l, &ei, &ej, rx + nudge, ry, warm.normal());
+            cases.push((ei, ej, rx + nudge, ry, warm));
+            if l == LANES - 1 {
+                inputs.push(lanes);
+            }
+        }
+        let mut out = vec![WarmLanesOut::default(); inputs.len()];
+        warm_normals_x4(&inputs, &mut out);
+        let mut builds = vec![out.clone()];
+        #[cfg(target_arch = "x86_64")]
+        if crate::core::lanes::avx2() {
+            let mut avx = vec![WarmLanesOut::default(); inputs.len()];
+            // SAFETY: avx2() checked that this processor runs AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                warm_normals_x4_avx2(&inputs, &mut avx)
+            };
+            builds.push(avx);
+        }
+        for build in &builds {
+            let mut converged = 0;
+            for (q, (ei, ej, rx, ry, warm)) in cases.iter().enumerate() {
+                let Some(lane) = build[q / LANES].lane(q % LANES) else { continue };
+                converged += 1;
+                let scalar = contact_ellipses(ei, ej, *rx, *ry, *warm);
+                let bits = |r: &(PairWarmStart, Option<ContactGeometry>)| {
+                    let g = r.1.map(|g| [g.overlap, g.nx, g.ny, g.cx, g.cy].map(f64::to_bits));
+                    (r.0.to_words().map(f64::to_bits), g)
+                };
+                assert_eq!(bits(&lane), bits(&scalar), "case {q}");
+            }
+            // Nearly every persisting contact is done in one batched evaluation.
+            assert!(converged > cases.len() * 9 / 10, "{converged} of {}", cases.len());
+        }
     }
 }

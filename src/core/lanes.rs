@@ -1,0 +1,140 @@
+//! Four f64 lanes for the batched contact kernel (docs/BENCHMARKS.md, "The batched kernel").
+//!
+//! [`F4`] is a plain `[f64; 4]` whose operators act lane by lane; LLVM compiles them to packed
+//! instructions (one AVX instruction per operation in code compiled with AVX enabled, two SSE2
+//! ones otherwise). Each lane performs exactly the IEEE operations of the scalar code, in the
+//! same order — no fused multiply-add (Rust never contracts), no reassociation — so a pair
+//! computed in a lane gets the scalar path's result bit for bit, and the SIMD and scalar builds
+//! give the same trajectory.
+//!
+//! A portable crate (`wide`) was not used: its 256-bit type is chosen at compile time, so a
+//! binary built for the baseline x86-64 would run SSE2 pairs even on an AVX2 machine, while
+//! lanewise arrays inside a function compiled with `#[target_feature(enable = "avx2")]`
+//! (selected at run time, [`avx2`]) get the full width without a special build.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Number of lanes.
+pub const LANES: usize = 4;
+
+/// Four f64 lanes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct F4(pub [f64; LANES]);
+
+impl F4 {
+    /// All lanes equal to `v`.
+    #[inline(always)]
+    pub fn splat(v: f64) -> F4 {
+        F4([v; LANES])
+    }
+
+    /// Lanes from a function of the lane index.
+    #[inline(always)]
+    pub fn from_fn(f: impl Fn(usize) -> f64) -> F4 {
+        F4([f(0), f(1), f(2), f(3)])
+    }
+
+    /// Lanewise square root (correctly rounded, as `f64::sqrt`).
+    #[inline(always)]
+    pub fn sqrt(self) -> F4 {
+        let a = self.0;
+        F4([a[0].sqrt(), a[1].sqrt(), a[2].sqrt(), a[3].sqrt()])
+    }
+
+    /// Lanewise |x|.
+    #[inline(always)]
+    pub fn abs(self) -> F4 {
+        let a = self.0;
+        F4([a[0].abs(), a[1].abs(), a[2].abs(), a[3].abs()])
+    }
+
+    /// Lanewise `self < other`.
+    #[inline(always)]
+    pub fn lt(self, other: F4) -> [bool; LANES] {
+        let (a, b) = (self.0, other.0);
+        [a[0] < b[0], a[1] < b[1], a[2] < b[2], a[3] < b[3]]
+    }
+
+    /// Lanewise `self > other`.
+    #[inline(always)]
+    pub fn gt(self, other: F4) -> [bool; LANES] {
+        other.lt(self)
+    }
+}
+
+macro_rules! lanewise {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $method(self, rhs: F4) -> F4 {
+                let (a, b) = (self.0, rhs.0);
+                F4([a[0] $op b[0], a[1] $op b[1], a[2] $op b[2], a[3] $op b[3]])
+            }
+        }
+        impl $trait<f64> for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $method(self, rhs: f64) -> F4 {
+                self $op F4::splat(rhs)
+            }
+        }
+        impl $trait<F4> for f64 {
+            type Output = F4;
+            #[inline(always)]
+            fn $method(self, rhs: F4) -> F4 {
+                F4::splat(self) $op rhs
+            }
+        }
+    };
+}
+
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+lanewise!(Div, div, /);
+
+impl Neg for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn neg(self) -> F4 {
+        let a = self.0;
+        F4([-a[0], -a[1], -a[2], -a[3]])
+    }
+}
+
+/// Whether this processor runs AVX2 (checked once; false off x86-64).
+#[inline]
+pub fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::sync::OnceLock;
+        static AVX2: OnceLock<bool> = OnceLock::new();
+        *AVX2.get_or_init(|| {
+            std::env::var_os("ARREST_NO_AVX2").is_none()
+                && std::arch::is_x86_feature_detected!("avx2")
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lanes_do_the_scalar_arithmetic() {
+        let a = F4([1.5, -2.0, 3.25, 1e-300]);
+        let b = F4([0.3, 7.0, -1.0, 1e300]);
+        let r = (a * b + a) / b - a.abs().sqrt();
+        for l in 0..LANES {
+            let (x, y) = (a.0[l], b.0[l]);
+            assert_eq!(r.0[l].to_bits(), ((x * y + x) / y - x.abs().sqrt()).to_bits());
+        }
+        assert_eq!(a.lt(b), [false, true, false, true]);
+        assert_eq!((-a).0[1], 2.0);
+    }
+}
