@@ -144,6 +144,43 @@ fn results_are_byte_identical_for_one_and_two_threads() {
 }
 
 #[test]
+fn the_avx2_and_baseline_contact_kernels_give_byte_identical_results() {
+    // The batched contact kernel runs four lanes per AVX2 instruction when the processor has
+    // AVX2 and two per SSE2 instruction otherwise (ARREST_NO_AVX2 forces the latter); both do
+    // the scalar path's operations in its order, so frictional and frictionless runs of ~100
+    // particles (some 150 contacts, most solved in lanes) must agree to the byte.
+    let dir = scratch("avx2");
+    let cache = dir.join("cache");
+    for friction in ["0.4", "0"] {
+        let mut results = Vec::new();
+        for avx2 in [true, false] {
+            let out = dir.join(format!("mu{friction}-{avx2}"));
+            let mut cmd = arrest();
+            if !avx2 {
+                cmd.env("ARREST_NO_AVX2", "1");
+            }
+            let status = cmd
+                .args(["run", "quick", "--out", out.to_str().unwrap()])
+                .args(["--cache", cache.to_str().unwrap(), "--quiet", "--threads", "1"])
+                .args(["--set", "particles.count=100", "--set"])
+                .arg(format!("particles.friction={friction}"))
+                .status()
+                .expect("arrest runs");
+            assert!(status.success());
+            results.push(data_files(&out));
+        }
+        assert!(!results[0].is_empty());
+        for ((name, a), (_, b)) in results[0].iter().zip(&results[1]) {
+            assert!(
+                a == b,
+                "{name} differs between the AVX2 and baseline kernels (μp = {friction})"
+            );
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn a_run_killed_with_sigkill_resumes_to_identical_files() {
     let dir = scratch("resume");
     let cache = dir.join("cache");
