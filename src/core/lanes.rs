@@ -1,4 +1,4 @@
-//! Four f64 lanes for the batched contact kernel (docs/BENCHMARKS.md, "The batched kernel").
+//! Four f64 lanes for the batched contact kernel (docs/BENCHMARKS.md, "Issue 13, first step").
 //!
 //! [`F4`] is a plain `[f64; 4]` whose operators act lane by lane; LLVM compiles them to packed
 //! instructions (one AVX instruction per operation in code compiled with AVX enabled, two SSE2
