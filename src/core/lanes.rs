@@ -7,6 +7,9 @@
 //! computed in a lane gets the scalar path's result bit for bit, and the SIMD and scalar builds
 //! give the same trajectory.
 //!
+//! The contact formulas are written once, generic over [`Lane`] (f64 or [`F4`]), so the scalar
+//! solver and the batched one cannot drift apart.
+//!
 //! A portable crate (`wide`) was not used: its 256-bit type is chosen at compile time, so a
 //! binary built for the baseline x86-64 would run SSE2 pairs even on an AVX2 machine, while
 //! lanewise arrays inside a function compiled with `#[target_feature(enable = "avx2")]`
@@ -26,12 +29,6 @@ impl F4 {
     #[inline(always)]
     pub fn splat(v: f64) -> F4 {
         F4([v; LANES])
-    }
-
-    /// Lanes from a function of the lane index.
-    #[inline(always)]
-    pub fn from_fn(f: impl Fn(usize) -> f64) -> F4 {
-        F4([f(0), f(1), f(2), f(3)])
     }
 
     /// Lanewise square root (correctly rounded, as `f64::sqrt`).
@@ -103,7 +100,39 @@ impl Neg for F4 {
     }
 }
 
-/// Whether this processor runs AVX2 (checked once; false off x86-64).
+/// A number type the contact formulas are written for: `f64` (the scalar solver) or [`F4`] (four
+/// pairs at once). Generic code using it also needs `f64: Mul<T> + Sub<T> + Div<T>` (a literal on
+/// the left), which both types have.
+pub trait Lane:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Mul<f64, Output = Self>
+{
+    /// Square root (correctly rounded).
+    fn sqrt(self) -> Self;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+}
+
+impl Lane for F4 {
+    #[inline(always)]
+    fn sqrt(self) -> F4 {
+        F4::sqrt(self)
+    }
+}
+
+/// Whether this processor runs AVX2 (checked once; false off x86-64). The environment variable
+/// `ARREST_NO_AVX2` (any value) answers no, so that benchmarks and the test of the two builds can
+/// run the baseline kernel on an AVX2 machine; results are the same either way.
 #[inline]
 pub fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]

@@ -24,7 +24,8 @@
 //! The contact point is the midpoint (p_i + p_j)/2 of the two support points.
 
 use super::ellipse::Ellipse;
-use crate::core::lanes::{F4, LANES};
+use crate::core::lanes::{F4, LANES, Lane};
+use std::ops::{Div, Mul, Sub};
 
 /// Perram–Wertheim Newton stops when the step in λ is below this.
 pub const PW_LAMBDA_TOLERANCE: f64 = 1e-10;
@@ -214,6 +215,143 @@ pub struct CommonNormal {
     pub converged: bool,
 }
 
+/// The entries of a shape matrix M and its trace, as f64 or as lanes of several bodies.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ShapeMatrix<T> {
+    /// M₁₁.
+    pub m11: T,
+    /// M₁₂.
+    pub m12: T,
+    /// M₂₂.
+    pub m22: T,
+    /// tr M = a² + b².
+    pub trace: T,
+}
+
+impl ShapeMatrix<f64> {
+    /// Of one body.
+    #[inline(always)]
+    pub fn of(e: &Ellipse) -> Self {
+        ShapeMatrix { m11: e.m11, m12: e.m12, m22: e.m22, trace: e.trace() }
+    }
+}
+
+impl<T: Lane> ShapeMatrix<T> {
+    /// M v (as [`Ellipse::mul`]).
+    #[inline(always)]
+    fn mul(&self, vx: T, vy: T) -> (T, T) {
+        (self.m11 * vx + self.m12 * vy, self.m12 * vx + self.m22 * vy)
+    }
+}
+
+/// One evaluation of the common-normal objective f(u) = h_i(u) + h_j(u) − u·r at a unit u: f
+/// (`depth`), its first two derivatives in the normal's angle, the contact point, and what the
+/// converged finish reuses.
+#[derive(Clone, Copy, Debug)]
+struct NormalEvaluation<T> {
+    depth: T,
+    d1: T,
+    d2: T,
+    cx: T,
+    cy: T,
+    mix: T,
+    miy: T,
+    mjx: T,
+    mjy: T,
+    pi: T,
+    pj: T,
+    inv_hi: T,
+    inv_hj: T,
+    inv_qi: T,
+    inv_qj: T,
+}
+
+/// Evaluate f, f′, f″ and the contact point at u (scalar or lanes: the same operations).
+#[inline(always)]
+fn evaluate_normal<T: Lane>(
+    mi: &ShapeMatrix<T>,
+    mj: &ShapeMatrix<T>,
+    rx: T,
+    ry: T,
+    ux: T,
+    uy: T,
+) -> NormalEvaluation<T>
+where
+    f64: Mul<T, Output = T> + Sub<T, Output = T> + Div<T, Output = T>,
+{
+    // Q = uᵀMu, P = u⊥ᵀMu, R = u⊥ᵀMu⊥ = tr M − Q, with u⊥ = (−u_y, u_x).
+    let (mix, miy) = mi.mul(ux, uy);
+    let (mjx, mjy) = mj.mul(ux, uy);
+    let qi = ux * mix + uy * miy;
+    let qj = ux * mjx + uy * mjy;
+    let pi = -uy * mix + ux * miy;
+    let pj = -uy * mjx + ux * mjy;
+    let hi = qi.sqrt();
+    let hj = qj.sqrt();
+    // Reciprocals once: everything below multiplies.
+    let inv_hi = 1.0 / hi;
+    let inv_hj = 1.0 / hj;
+    let inv_qi = inv_hi * inv_hi;
+    let inv_qj = inv_hj * inv_hj;
+    let ur = ux * rx + uy * ry;
+    let upr = -uy * rx + ux * ry;
+    // f' and f'' with respect to the normal's angle.
+    let gi = pi * inv_hi;
+    let gj = pj * inv_hj;
+    let d1 = gi + gj - upr;
+    let d2 = (mi.trace - 2.0 * qi - pi * gi * inv_hi) * inv_hi
+        + (mj.trace - 2.0 * qj - pj * gj * inv_hj) * inv_hj
+        + ur;
+    let depth = hi + hj - ur;
+    // Contact point (p_i + p_j)/2 relative to r_i: p_i − r_i = M_i u/h_i, p_j − r_i = r − M_j u/h_j.
+    let cx = 0.5 * (mix * inv_hi + rx - mjx * inv_hj);
+    let cy = 0.5 * (miy * inv_hi + ry - mjy * inv_hj);
+    NormalEvaluation {
+        depth,
+        d1,
+        d2,
+        cx,
+        cy,
+        mix,
+        miy,
+        mjx,
+        mjy,
+        pi,
+        pj,
+        inv_hi,
+        inv_hj,
+        inv_qi,
+        inv_qj,
+    }
+}
+
+/// The converged finish: apply the last Newton step (|step| < [`NORMAL_ANGLE_TOLERANCE`]) to
+/// second order in the angle instead of evaluating again. f(φ+s) = f + f's + f''s²/2, and the
+/// support points move with d(Mu/h)/dφ = M u⊥/h − M u P/h³. Returns (depth, u_x, u_y, c_x, c_y).
+#[inline(always)]
+fn converged_normal<T: Lane>(
+    e: &NormalEvaluation<T>,
+    mi: &ShapeMatrix<T>,
+    mj: &ShapeMatrix<T>,
+    ux: T,
+    uy: T,
+    step: T,
+) -> (T, T, T, T, T)
+where
+    f64: Mul<T, Output = T> + Sub<T, Output = T> + Div<T, Output = T>,
+{
+    let depth = e.depth + 0.5 * e.d1 * step;
+    let (mpix, mpiy) = mi.mul(-uy, ux);
+    let (mpjx, mpjy) = mj.mul(-uy, ux);
+    let si = e.pi * e.inv_qi * e.inv_hi;
+    let sj = e.pj * e.inv_qj * e.inv_hj;
+    let dcx = 0.5 * ((mpix * e.inv_hi - e.mix * si) - (mpjx * e.inv_hj - e.mjx * sj));
+    let dcy = 0.5 * ((mpiy * e.inv_hi - e.miy * si) - (mpjy * e.inv_hj - e.mjy * sj));
+    let (s, c) = small_angle_sin_cos(step);
+    let (ux, uy) = rotate_renormalised(ux, uy, s, c);
+    (depth, ux, uy, e.cx + step * dcx, e.cy + step * dcy)
+}
+
 /// Minimise f(u) = h_i(u) + h_j(u) − u·r over unit vectors u, starting from (ux, uy).
 #[inline(always)]
 pub fn common_normal(
@@ -225,100 +363,65 @@ pub fn common_normal(
     uy0: f64,
 ) -> CommonNormal {
     let (mut ux, mut uy) = (ux0, uy0);
-    let tr_i = ei.trace();
-    let tr_j = ej.trace();
+    let (mi, mj) = (ShapeMatrix::of(ei), ShapeMatrix::of(ej));
     let mut iterations = 0;
     loop {
         iterations += 1;
-        // Q = uᵀMu, P = u⊥ᵀMu, R = u⊥ᵀMu⊥ = tr M − Q, with u⊥ = (−u_y, u_x).
-        let (mix, miy) = ei.mul(ux, uy);
-        let (mjx, mjy) = ej.mul(ux, uy);
-        let qi = ux * mix + uy * miy;
-        let qj = ux * mjx + uy * mjy;
-        let pi = -uy * mix + ux * miy;
-        let pj = -uy * mjx + ux * mjy;
-        let hi = qi.sqrt();
-        let hj = qj.sqrt();
-        // Reciprocals once: everything below multiplies.
-        let inv_hi = 1.0 / hi;
-        let inv_hj = 1.0 / hj;
-        let inv_qi = inv_hi * inv_hi;
-        let inv_qj = inv_hj * inv_hj;
-        let ur = ux * rx + uy * ry;
-        let upr = -uy * rx + ux * ry;
-        // f' and f'' with respect to the normal's angle.
-        let gi = pi * inv_hi;
-        let gj = pj * inv_hj;
-        let d1 = gi + gj - upr;
-        let d2 = (tr_i - 2.0 * qi - pi * gi * inv_hi) * inv_hi
-            + (tr_j - 2.0 * qj - pj * gj * inv_hj) * inv_hj
-            + ur;
+        let e = evaluate_normal(&mi, &mj, rx, ry, ux, uy);
+        let (d1, d2) = (e.d1, e.d2);
         let newton = d2 > 0.0 && d1.abs() < NORMAL_MAX_STEP * d2;
         let step = if newton { -d1 / d2 } else { -d1.signum() * NORMAL_MAX_STEP };
-        let depth = hi + hj - ur;
-        // Contact point (p_i + p_j)/2 relative to r_i: p_i − r_i = M_i u/h_i, p_j − r_i = r − M_j u/h_j.
-        let cx = 0.5 * (mix * inv_hi + rx - mjx * inv_hj);
-        let cy = 0.5 * (miy * inv_hi + ry - mjy * inv_hj);
         if newton && step.abs() < NORMAL_ANGLE_TOLERANCE {
-            // Converged: apply the last Newton step to second order in the angle instead of
-            // evaluating again. f(φ+s) = f + f's + f''s²/2, and the support points move with
-            // d(Mu/h)/dφ = M u⊥/h − M u P/h³.
-            let depth = depth + 0.5 * d1 * step;
-            let (mpix, mpiy) = ei.mul(-uy, ux);
-            let (mpjx, mpjy) = ej.mul(-uy, ux);
-            let si = pi * inv_qi * inv_hi;
-            let sj = pj * inv_qj * inv_hj;
-            let dcx = 0.5 * ((mpix * inv_hi - mix * si) - (mpjx * inv_hj - mjx * sj));
-            let dcy = 0.5 * ((mpiy * inv_hi - miy * si) - (mpjy * inv_hj - mjy * sj));
-            let (ux, uy) = rotate_unit(ux, uy, step);
-            return CommonNormal {
-                depth,
-                ux,
-                uy,
-                cx: cx + step * dcx,
-                cy: cy + step * dcy,
-                iterations,
-                converged: true,
-            };
+            let (depth, ux, uy, cx, cy) = converged_normal(&e, &mi, &mj, ux, uy, step);
+            return CommonNormal { depth, ux, uy, cx, cy, iterations, converged: true };
         }
         if iterations >= NORMAL_MAX_ITERATIONS || !step.is_finite() {
+            let (depth, cx, cy) = (e.depth, e.cx, e.cy);
             return CommonNormal { depth, ux, uy, cx, cy, iterations, converged: false };
         }
         (ux, uy) = rotate_unit(ux, uy, step);
     }
 }
 
-/// Rotate the unit vector (ux, uy) by `angle`, renormalising to stop drift over many steps.
-#[inline]
-pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
+/// sin and cos of a small angle (|angle| < 10⁻³) by Taylor series, to the order where the
+/// remainder is below rounding (|angle|⁶/720 < 2e-21).
+#[inline(always)]
+fn small_angle_sin_cos<T: Lane>(angle: T) -> (T, T)
+where
+    f64: Mul<T, Output = T> + Sub<T, Output = T> + Div<T, Output = T>,
+{
     const SIXTH: f64 = 1.0 / 6.0;
     const TWENTIETH: f64 = 1.0 / 20.0;
     const TWELFTH: f64 = 1.0 / 12.0;
-    let (s, c) = if angle.abs() < 1e-3 {
-        // Taylor to the order where the remainder is below rounding (|angle|⁶/720 < 2e-21).
-        let a2 = angle * angle;
-        (angle * (1.0 - a2 * SIXTH * (1.0 - a2 * TWENTIETH)), 1.0 - 0.5 * a2 * (1.0 - a2 * TWELFTH))
-    } else {
-        angle.sin_cos()
-    };
+    let a2 = angle * angle;
+    (angle * (1.0 - a2 * SIXTH * (1.0 - a2 * TWENTIETH)), 1.0 - 0.5 * a2 * (1.0 - a2 * TWELFTH))
+}
+
+/// (ux, uy) rotated by the angle whose sine and cosine are s and c, with one Newton step towards
+/// |u| = 1 (exact to rounding for |u|² − 1 ~ 1e-16) to stop drift over many steps.
+#[inline(always)]
+fn rotate_renormalised<T: Lane>(ux: T, uy: T, s: T, c: T) -> (T, T)
+where
+    f64: Mul<T, Output = T> + Sub<T, Output = T> + Div<T, Output = T>,
+{
     let rx = c * ux - s * uy;
     let ry = s * ux + c * uy;
-    // One Newton step towards |u| = 1 (exact to rounding for |u|² − 1 ~ 1e-16).
     let k = 1.5 - 0.5 * (rx * rx + ry * ry);
     (rx * k, ry * k)
+}
+
+/// Rotate the unit vector (ux, uy) by `angle`, renormalising to stop drift over many steps.
+#[inline]
+pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
+    let (s, c) = if angle.abs() < 1e-3 { small_angle_sin_cos(angle) } else { angle.sin_cos() };
+    rotate_renormalised(ux, uy, s, c)
 }
 
 /// The inputs of [`warm_normals_x4`]: [`LANES`] pairs already in contact, as lanes.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WarmLanesIn {
-    m11i: F4,
-    m12i: F4,
-    m22i: F4,
-    tr_i: F4,
-    m11j: F4,
-    m12j: F4,
-    m22j: F4,
-    tr_j: F4,
+    mi: ShapeMatrix<F4>,
+    mj: ShapeMatrix<F4>,
     rx: F4,
     ry: F4,
     ux: F4,
@@ -329,9 +432,9 @@ impl WarmLanesIn {
     /// Lane `l`: bodies i and j, r = r_j − r_i, and the pair's warm start (in contact).
     #[inline(always)]
     pub fn set(&mut self, l: usize, ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, u: (f64, f64)) {
-        (self.m11i.0[l], self.m12i.0[l], self.m22i.0[l]) = (ei.m11, ei.m12, ei.m22);
-        (self.m11j.0[l], self.m12j.0[l], self.m22j.0[l]) = (ej.m11, ej.m12, ej.m22);
-        (self.tr_i.0[l], self.tr_j.0[l]) = (ei.trace(), ej.trace());
+        for (m, e) in [(&mut self.mi, ei), (&mut self.mj, ej)] {
+            (m.m11.0[l], m.m12.0[l], m.m22.0[l], m.trace.0[l]) = (e.m11, e.m12, e.m22, e.trace());
+        }
         (self.rx.0[l], self.ry.0[l]) = (rx, ry);
         (self.ux.0[l], self.uy.0[l]) = u;
     }
@@ -373,9 +476,9 @@ impl WarmLanesOut {
 }
 
 /// [`LANES`] pairs already in contact, each warm-started from its last normal: one common-normal
-/// evaluation per lane, the same operations in the same order as the first iteration of
-/// [`common_normal`] and its second-order finish, so a lane's result is that function's bit for
-/// bit. A lane whose first iteration has not converged (the normal turned by more than
+/// evaluation per lane — the first iteration of [`common_normal`] and its second-order finish,
+/// the same generic code (`evaluate_normal`, `converged_normal`) instantiated for lanes, so a
+/// lane's result is that function's bit for bit. A lane whose first iteration has not converged (the normal turned by more than
 /// [`NORMAL_ANGLE_TOLERANCE`] since the last evaluation, a few per cent of contacts) is marked
 /// so: the caller runs the scalar [`contact_ellipses`] on it, which starts from the same
 /// normal and so repeats this first iteration exactly before going on.
@@ -407,57 +510,14 @@ pub fn warm_normals_x4_avx2(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
 
 #[inline(always)]
 fn warm_normals_lanes(inp: &WarmLanesIn, out: &mut WarmLanesOut) {
-    let WarmLanesIn { m11i, m12i, m22i, tr_i, m11j, m12j, m22j, tr_j, rx, ry, ux, uy } = *inp;
-    // As in common_normal (Ellipse::mul, then the quadratic forms).
-    let (mix, miy) = (m11i * ux + m12i * uy, m12i * ux + m22i * uy);
-    let (mjx, mjy) = (m11j * ux + m12j * uy, m12j * ux + m22j * uy);
-    let qi = ux * mix + uy * miy;
-    let qj = ux * mjx + uy * mjy;
-    let pi = -uy * mix + ux * miy;
-    let pj = -uy * mjx + ux * mjy;
-    let hi = qi.sqrt();
-    let hj = qj.sqrt();
-    let inv_hi = 1.0 / hi;
-    let inv_hj = 1.0 / hj;
-    let inv_qi = inv_hi * inv_hi;
-    let inv_qj = inv_hj * inv_hj;
-    let ur = ux * rx + uy * ry;
-    let upr = -uy * rx + ux * ry;
-    let gi = pi * inv_hi;
-    let gj = pj * inv_hj;
-    let d1 = gi + gj - upr;
-    let d2 = (tr_i - 2.0 * qi - pi * gi * inv_hi) * inv_hi
-        + (tr_j - 2.0 * qj - pj * gj * inv_hj) * inv_hj
-        + ur;
-    let step = -d1 / d2;
-    let depth = hi + hj - ur;
-    let cx = 0.5 * (mix * inv_hi + rx - mjx * inv_hj);
-    let cy = 0.5 * (miy * inv_hi + ry - mjy * inv_hj);
-    // The converged finish (second order in the last angle step).
-    let depth = depth + 0.5 * d1 * step;
-    let (mpix, mpiy) = (m11i * -uy + m12i * ux, m12i * -uy + m22i * ux);
-    let (mpjx, mpjy) = (m11j * -uy + m12j * ux, m12j * -uy + m22j * ux);
-    let si = pi * inv_qi * inv_hi;
-    let sj = pj * inv_qj * inv_hj;
-    let dcx = 0.5 * ((mpix * inv_hi - mix * si) - (mpjx * inv_hj - mjx * sj));
-    let dcy = 0.5 * ((mpiy * inv_hi - miy * si) - (mpjy * inv_hj - mjy * sj));
-    // rotate_unit's small-angle branch (|step| < NORMAL_ANGLE_TOLERANCE < 10⁻³ here).
-    const SIXTH: f64 = 1.0 / 6.0;
-    const TWENTIETH: f64 = 1.0 / 20.0;
-    const TWELFTH: f64 = 1.0 / 12.0;
-    let a2 = step * step;
-    let s = step * (1.0 - a2 * SIXTH * (1.0 - a2 * TWENTIETH));
-    let c = 1.0 - 0.5 * a2 * (1.0 - a2 * TWELFTH);
-    let (rux, ruy) = (c * ux - s * uy, s * ux + c * uy);
-    let k = 1.5 - 0.5 * (rux * rux + ruy * ruy);
-    out.depth = depth;
-    out.ux = rux * k;
-    out.uy = ruy * k;
-    out.cx = cx + step * dcx;
-    out.cy = cy + step * dcy;
+    let WarmLanesIn { mi, mj, rx, ry, ux, uy } = *inp;
+    // common_normal's first iteration, taken as converged; the flags below say where it was.
+    let e = evaluate_normal(&mi, &mj, rx, ry, ux, uy);
+    let step = -e.d1 / e.d2;
+    (out.depth, out.ux, out.uy, out.cx, out.cy) = converged_normal(&e, &mi, &mj, ux, uy, step);
     // Newton (f'' > 0 and a step within NORMAL_MAX_STEP), and a step below the tolerance.
-    let positive = d2.gt(F4::splat(0.0));
-    let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
+    let positive = e.d2.gt(F4::splat(0.0));
+    let small = e.d1.abs().lt(NORMAL_MAX_STEP * e.d2);
     let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
     out.converged = std::array::from_fn(|l| positive[l] && small[l] && tiny[l]);
 }
