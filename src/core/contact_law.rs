@@ -295,13 +295,15 @@ impl PairPass<'_> {
         contact: &mut [PairContact],
         warm_out: &mut [PairWarmStart],
     ) -> PassReport {
-        let mut report = PassReport::default();
+        let cap_per_overlap = self.friction * self.normal_stiffness / self.tangential_stiffness;
+        let mut out =
+            PairOut { force, contact, warm_out, report: PassReport::default(), cap_per_overlap };
         let mut queue = [0_u32; BLOCK];
         let mut queue_rx = [0.0_f64; BLOCK];
         let mut queue_ry = [0.0_f64; BLOCK];
         let mut inputs = [WarmLanesIn::default(); BLOCK / LANES];
         let mut solved = [WarmLanesOut::default(); BLOCK / LANES];
-        let len = force.len();
+        let len = out.force.len();
         let mut start = 0;
         while start < len {
             let end = (start + BLOCK).min(len);
@@ -316,8 +318,8 @@ impl PairPass<'_> {
                 let reach = bi.a + bj.a;
                 if rx * rx + ry * ry >= reach * reach {
                     // Bounding circles apart.
-                    force[off] = PairForce::default();
-                    warm_out[off] = warm_in.opened();
+                    out.force[off] = PairForce::default();
+                    out.warm_out[off] = warm_in.opened();
                     continue;
                 }
                 if S::BATCH_WARM && warm_in.in_contact() {
@@ -328,8 +330,7 @@ impl PairPass<'_> {
                     continue;
                 }
                 let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);
-                let out = PairOut { force, contact, warm_out, report: &mut report };
-                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, out);
+                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, &mut out);
             }
             // The block's warm contacts, LANES at a time; a short last group repeats its
             // first pair in the spare lanes (computed, never used).
@@ -356,12 +357,11 @@ impl PairPass<'_> {
                     let bj = &self.bodies[self.pairs.j[k] as usize];
                     S::contact(bi, bj, rx, ry, self.warm_in[k])
                 });
-                let out = PairOut { force, contact, warm_out, report: &mut report };
-                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, out);
+                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, &mut out);
             }
             start = end;
         }
-        report
+        out.report
     }
 
     /// The forces, spring, torques and outputs of pair k (at `off` in the range) from its
@@ -376,14 +376,14 @@ impl PairPass<'_> {
         ry: f64,
         warm: PairWarmStart,
         geometry: Option<ContactGeometry>,
-        out: PairOut<'_>,
+        out: &mut PairOut<'_>,
     ) {
         out.warm_out[off] = warm;
         let Some(g) = geometry else {
             out.force[off] = PairForce::default();
             return;
         };
-        let report = out.report;
+        let report = &mut out.report;
         let kn = self.normal_stiffness;
         let kt = self.tangential_stiffness;
         report.contacts += 1;
@@ -419,7 +419,7 @@ impl PairPass<'_> {
                     }
                 }
             };
-            let cap = self.friction * kn / kt * g.overlap;
+            let cap = out.cap_per_overlap * g.overlap;
             c.spring = xi.clamp(-cap, cap);
             let ft = kt * c.spring;
             fx -= ft * g.ny;
@@ -444,12 +444,14 @@ impl PairPass<'_> {
 /// Pairs per block of a pair range (the warm contacts of a block are batched).
 const BLOCK: usize = 64;
 
-/// Where [`PairPass::finish`] writes.
+/// One thread's outputs of a pair pass, and the constant of the Coulomb cap.
 struct PairOut<'o> {
     force: &'o mut [PairForce],
     contact: &'o mut [PairContact],
     warm_out: &'o mut [PairWarmStart],
-    report: &'o mut PassReport,
+    report: PassReport,
+    /// μp k_n/k_t: the cap on |ξ| per unit overlap.
+    cap_per_overlap: f64,
 }
 
 /// End-of-step springs: ξ_{n+1} = ξ0 + δt (v_t0 + v_t1)/2 (Heun, `stage1` given) or ξ0 + δt v_t0

@@ -81,9 +81,10 @@ pub fn body_of(p: &Pose, a: f64, b: f64) -> Ellipse {
 /// Sum of the contact forces and torques on particle p over its incident pairs, in pair order
 /// (the same order whatever the thread count). Pairs not in contact contribute exact zeros.
 ///
-/// Branch-free: whether p is a pair's i or j is random along the list, and a branch on it was
-/// mispredicted about every other entry. On the j side the force is added with its sign bit
-/// flipped, which is `f − o` exactly (IEEE subtraction is addition of the negation).
+/// Branch-free: whether p is a pair's i or j is random along the list, so a branch on it cannot
+/// be predicted (measured: particle passes 84.5 → 75.6 µs per step, docs/BENCHMARKS.md). On the
+/// j side the force is added with its sign bit flipped, which is `f − o` exactly (IEEE
+/// subtraction is addition of the negation).
 #[inline]
 pub fn gather(force: &[PairForce], pairs: &PairList, p: usize) -> Dof {
     let mut f = Dof::default();
