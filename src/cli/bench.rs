@@ -236,6 +236,14 @@ fn run_case(
     })?
 }
 
+/// Add `reference_msteps` and `reference_ratio` (the case's median throughput over `reference`
+/// million particle-steps/s) to a case's JSON.
+fn add_reference(result: &mut serde_json::Value, reference: f64) {
+    let rate = result["particle_steps_per_sec"].as_f64().unwrap_or(f64::NAN);
+    result["reference_msteps"] = json!(reference);
+    result["reference_ratio"] = json!(rate / (reference * 1e6));
+}
+
 /// Run the benchmark cases.
 pub fn run(args: BenchArgs) -> Result<()> {
     if let Some(x) = args.reference_msteps
@@ -279,9 +287,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 for &threads in &args.threads {
                     let mut result = run_case(&args, n, alpha, mu, threads)?;
                     if let Some(reference) = args.reference_msteps {
-                        let rate = result["particle_steps_per_sec"].as_f64().unwrap_or(f64::NAN);
-                        result["reference_msteps"] = json!(reference);
-                        result["reference_ratio"] = json!(rate / (reference * 1e6));
+                        add_reference(&mut result, reference);
                     }
                     println!("{result}");
                 }
@@ -289,4 +295,18 @@ pub fn run(args: BenchArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_reference_ratio_is_the_median_over_the_reference() {
+        let mut case = json!({ "particle_steps_per_sec": 3.19e6 });
+        add_reference(&mut case, 9.35);
+        assert_eq!(case["reference_msteps"], json!(9.35));
+        let ratio = case["reference_ratio"].as_f64().unwrap();
+        assert!((ratio - 3.19 / 9.35).abs() < 1e-12, "{ratio}");
+    }
 }

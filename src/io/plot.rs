@@ -135,14 +135,11 @@ where
         if !s.label.is_empty() {
             // The legend shows the series' marker too, so that open (pre-sheared) and filled
             // (random) symbols of one colour are told apart.
-            let (markers, open) = (s.markers, s.open);
+            // A line-only series gets a zero-radius (invisible) marker, so that every legend
+            // entry has the same element type.
+            let (marker, radius) = marker_style(colour, s.open);
+            let radius = if s.markers { radius } else { 0 };
             drawn.label(&s.label).legend(move |(x, y)| {
-                let marker = if open {
-                    ShapeStyle::from(&colour).stroke_width(2)
-                } else {
-                    ShapeStyle::from(&colour).filled()
-                };
-                let radius = if markers { 4 } else { 0 };
                 EmptyElement::at((x + 11, y))
                     + PathElement::new(vec![(-11, 0), (11, 0)], style)
                     + Circle::new((0, 0), radius, marker)
@@ -166,12 +163,7 @@ where
                 .map_err(|e| err(e.to_string()))?;
         }
         if s.markers {
-            let marker = if s.open {
-                ShapeStyle::from(&colour).stroke_width(2)
-            } else {
-                ShapeStyle::from(&colour).filled()
-            };
-            let radius = if s.open { 4 } else { 3 };
+            let (marker, radius) = marker_style(colour, s.open);
             chart
                 .draw_series(points.iter().map(|&p| Circle::new(p, radius, marker)))
                 .map_err(|e| err(e.to_string()))?;
@@ -245,4 +237,14 @@ pub fn plot_svg(
 ) -> Result<()> {
     let root = SVGBackend::new(path, size).into_drawing_area();
     draw(root, panels, grid)
+}
+
+/// The marker of a series: a hollow circle (the paper's open symbols) or a filled one, and its
+/// radius in pixels.
+fn marker_style(colour: RGBColor, open: bool) -> (ShapeStyle, i32) {
+    if open {
+        (ShapeStyle::from(&colour).stroke_width(2), 4)
+    } else {
+        (ShapeStyle::from(&colour).filled(), 3)
+    }
 }

@@ -124,6 +124,31 @@ fn steady_law(fits: &Value, key: &str) -> Option<[f64; 3]> {
     Some([p("c")?, p("a")?, p("n")?])
 }
 
+/// The law at J: c − a J^{1/n} (φ, Z: `decreasing`) or c + a J^n (μ).
+fn law_at([c, a, n]: [f64; 3], decreasing: bool, j: f64) -> f64 {
+    if decreasing { c - a * j.powf(1.0 / n) } else { c + a * j.powf(n) }
+}
+
+/// `count` + 1 log-spaced values from lo to hi.
+fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {
+    (0..=count).map(|k| lo * (hi / lo).powf(k as f64 / count as f64)).collect()
+}
+
+/// The J range the steady-shear laws are drawn over (that of the curves, 10⁻³ … 1).
+fn steady_j_range() -> Vec<f64> {
+    log_space(1e-3, 1.0, 60)
+}
+
+/// Runs grouped by a key (e.g. the bits of the nominal J' or of the abscissa), each group
+/// averaged over its seeds ([`mean_of_runs`]), in key order.
+fn average_groups(runs: impl IntoIterator<Item = (u64, (f64, f64, f64))>) -> Vec<(f64, f64, f64)> {
+    let mut groups: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
+    for (key, run) in runs {
+        groups.entry(key).or_default().push(run);
+    }
+    groups.values().map(|runs| mean_of_runs(runs)).collect()
+}
+
 /// The mean of seeds' (x, y, error): error √(Σe²)/n, or the standard error of the ys if that is
 /// larger (or the runs have none).
 fn mean_of_runs(runs: &[(f64, f64, f64)]) -> (f64, f64, f64) {
@@ -173,13 +198,15 @@ pub fn fit_power_law(x: &[f64], y: &[f64], e: &[f64]) -> Option<(f64, f64, f64)>
         let c: f64 = (0..x.len()).map(|k| w[k] * (y[k] - 1.0 - a * x[k].powf(-beta)).powi(2)).sum();
         (c, a)
     };
-    let betas: Vec<f64> = (0..=2000).map(|k| 0.01 + k as f64 * 0.005).collect();
-    let (best, (c_min, a)) =
-        betas.iter().map(|&b| (b, chi2(b))).min_by(|p, q| p.1.0.total_cmp(&q.1.0))?;
+    // χ² on a grid of β (once per β), its minimum, and the Δχ² interval around it.
+    let grid: Vec<(f64, (f64, f64))> =
+        (0..=2000).map(|k| 0.01 + k as f64 * 0.005).map(|b| (b, chi2(b))).collect();
+    let &(best, (c_min, a)) = grid.iter().min_by(|p, q| p.1.0.total_cmp(&q.1.0))?;
     let dof = (x.len() - 2).max(1) as f64;
     let scale = (c_min / dof).max(1.0);
-    let inside: Vec<f64> = betas.iter().copied().filter(|&b| chi2(b).0 <= c_min + scale).collect();
-    let err = 0.5 * (inside.last()? - inside.first()?);
+    let mut inside = grid.iter().filter(|g| g.1.0 <= c_min + scale).map(|g| g.0);
+    let first = inside.next()?;
+    let err = 0.5 * (inside.next_back().unwrap_or(first) - first);
     Some((a, best, err))
 }
 
@@ -277,31 +304,18 @@ pub fn draw(
                 // Seeds of the same point are averaged: x the mean measured J', y the mean,
                 // its error from the runs' errors (or their spread if larger).
                 let average_seeds = |group: &[&FigurePoint]| {
-                    let mut by_j: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
-                    for p in group {
-                        if let (Some(j), Some(&(v, e))) =
-                            (p.steady.get("viscous_number"), p.steady.get(key))
-                        {
-                            by_j.entry(p.nominal_viscous_number.to_bits())
-                                .or_default()
-                                .push((j.0, v, e));
-                        }
-                    }
-                    by_j.values().map(|runs| mean_of_runs(runs)).collect()
+                    average_groups(group.iter().filter_map(|p| {
+                        let (j, &(v, e)) = (p.steady.get("viscous_number")?, p.steady.get(key)?);
+                        Some((p.nominal_viscous_number.to_bits(), (j.0, v, e)))
+                    }))
                 };
                 let prefix = format!("{fig},{mu}");
                 amplitude_series(&mut panel, &mine, average_seeds, &prefix, &mut csv, &mut report);
                 if let (Some(fits), Some((law_key, minus))) = (&fits, law) {
                     let key = format!("{law_key}, μp = {}", if mu > 0.0 { "0.4" } else { "0" });
-                    if let Some([c, a, n]) = steady_law(fits, &key) {
-                        let xs: Vec<f64> =
-                            (0..=60).map(|k| 10f64.powf(-3.0 + 3.0 * k as f64 / 60.0)).collect();
-                        let ys = xs
-                            .iter()
-                            .map(
-                                |j| if minus { c - a * j.powf(1.0 / n) } else { c + a * j.powf(n) },
-                            )
-                            .collect();
+                    if let Some(law) = steady_law(fits, &key) {
+                        let xs = steady_j_range();
+                        let ys = xs.iter().map(|&j| law_at(law, minus, j)).collect();
                         panel.series.push(Series {
                             label: "steady shear (this model's fit)".into(),
                             x: xs,
@@ -344,17 +358,16 @@ pub fn draw(
                     amplitude_series(&mut panel, &mine, every_run, &prefix, &mut csv, &mut report);
                     if let Some(fits) = &fits {
                         let m = if mu > 0.0 { "0.4" } else { "0" };
-                        if let (Some([cx, ax, nx]), Some([cm, am, nm])) = (
+                        if let (Some(law_x), Some(law_mu)) = (
                             steady_law(fits, &format!("{law_x}, μp = {m}")),
                             steady_law(fits, &format!("mu_sym, μp = {m}")),
                         ) {
-                            let js: Vec<f64> = (0..=60)
-                                .map(|k| 10f64.powf(-3.0 + 3.0 * k as f64 / 60.0))
-                                .collect();
+                            // Steady shear: η/η_f = σ_xy/(η_f γ̇) = μ P/(η_f γ̇) = μ(J)/J.
+                            let js = steady_j_range();
                             panel.series.push(Series {
                                 label: "steady shear (this model's fits)".into(),
-                                x: js.iter().map(|j| cx - ax * j.powf(1.0 / nx)).collect(),
-                                y: js.iter().map(|j| (cm + am * j.powf(nm)) / j).collect(),
+                                x: js.iter().map(|&j| law_at(law_x, true, j)).collect(),
+                                y: js.iter().map(|&j| law_at(law_mu, false, j) / j).collect(),
                                 colour: (150, 150, 150),
                                 ..Default::default()
                             });
@@ -400,23 +413,12 @@ pub fn draw(
                     continue;
                 }
                 // Seeds at the same abscissa are averaged.
-                let mut by_x: BTreeMap<u64, Vec<(f64, f64, f64)>> = BTreeMap::new();
-                for p in pts {
-                    by_x.entry(p.0.to_bits()).or_default().push(p);
-                }
-                let mut pts: Vec<(f64, f64, f64)> =
-                    by_x.values().map(|r| mean_of_runs(r)).collect();
+                let mut pts = average_groups(pts.into_iter().map(|p| (p.0.to_bits(), p)));
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let reference = pts.last().map(|p| p.1).unwrap_or(1.0);
-                let (x, y, e): (Vec<f64>, Vec<f64>, Vec<f64>) = pts
-                    .iter()
-                    .map(|p| (p.0, p.1 / reference, p.2 / reference))
-                    .fold((vec![], vec![], vec![]), |mut acc, (a, b, c)| {
-                        acc.0.push(a);
-                        acc.1.push(b);
-                        acc.2.push(c);
-                        acc
-                    });
+                let x: Vec<f64> = pts.iter().map(|p| p.0).collect();
+                let y: Vec<f64> = pts.iter().map(|p| p.1 / reference).collect();
+                let e: Vec<f64> = pts.iter().map(|p| p.2 / reference).collect();
                 let series = format!("J' = {j}");
                 for k in 0..x.len() {
                     let _ = writeln!(csv, "{fig},,\"{series}\",{},{},{}", x[k], y[k], e[k]);
@@ -428,9 +430,7 @@ pub fn draw(
                         "J' = {j}: κ⁻¹/κ⁻¹(ref) = {a:.3} {what}^−β + 1, β = {beta:.2} ± {err:.2} ({} points)",
                         x.len()
                     ));
-                    let (lo, hi) = (x[0], x[x.len() - 1]);
-                    let xs: Vec<f64> =
-                        (0..=40).map(|k| lo * (hi / lo).powf(k as f64 / 40.0)).collect();
+                    let xs = log_space(x[0], x[x.len() - 1], 40);
                     let ys = xs.iter().map(|v| a * v.powf(-beta) + 1.0).collect();
                     panel.series.push(Series {
                         label: format!("fit, β = {beta:.2} ± {err:.2}"),

@@ -149,6 +149,11 @@ fn the_avx2_and_baseline_contact_kernels_give_byte_identical_results() {
     // AVX2 and two per SSE2 instruction otherwise (ARREST_NO_AVX2 forces the latter); both do
     // the scalar path's operations in its order, so frictional and frictionless runs of ~100
     // particles (some 150 contacts, most solved in lanes) must agree to the byte.
+    if !arrest::core::lanes::avx2() {
+        // Both runs would take the baseline kernel: nothing to compare on this processor.
+        eprintln!("no AVX2 here: the two kernels cannot be compared");
+        return;
+    }
     let dir = scratch("avx2");
     let cache = dir.join("cache");
     for friction in ["0.4", "0"] {

@@ -479,7 +479,7 @@ impl WarmLanesOut {
 /// evaluation per lane — the first iteration of [`common_normal`] and its second-order finish,
 /// the same generic code (`evaluate_normal`, `converged_normal`) instantiated for lanes, so a
 /// lane's result is that function's bit for bit. A lane whose first iteration has not converged (the normal turned by more than
-/// [`NORMAL_ANGLE_TOLERANCE`] since the last evaluation, a few per cent of contacts) is marked
+/// [`NORMAL_ANGLE_TOLERANCE`] since the last evaluation) is marked
 /// so: the caller runs the scalar [`contact_ellipses`] on it, which starts from the same
 /// normal and so repeats this first iteration exactly before going on.
 ///
