@@ -145,7 +145,14 @@ def fit(rows, key, form):
 
 def main():
     runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
-    rows = [analyse(d) for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
+    runs = [d for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
+    # The laws are of the default drag model; runs of another one (run_draglaw.sh's
+    # Chwang–Wu test, docs/MODEL-NOTES.md "The J scale") are a different model, not a point of it.
+    other = [d for d in runs if 'drag = "' in (d / "preset.toml").read_text()
+             and 'drag = "as-printed"' not in (d / "preset.toml").read_text()]
+    for d in other:
+        print(f"skipped {d.name}: another drag law")
+    rows = [analyse(d) for d in runs if d not in other]
     rows.sort(key=lambda r: (r["friction"], r["N"], r["J"], r["start"]))
     with open(out_csv, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
