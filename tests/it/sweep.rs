@@ -171,8 +171,20 @@ fn a_killed_sweep_resumes_to_the_same_results() {
     // SIGKILL to the whole process group (sweep and workers).
     kill_group(child.id());
     let _ = child.wait();
-    let status = ok(&["sweep", "--status", cut.to_str().unwrap()]);
-    let text = String::from_utf8_lossy(&status.stdout).to_string();
+    // SIGKILL is delivered asynchronously: a worker (reparented to init, not our child) can
+    // still be alive for a moment after the sweep itself has been reaped, and then it is
+    // rightly shown as running. Wait for it to go, up to 10 s.
+    let status_text = || {
+        let status = ok(&["sweep", "--status", cut.to_str().unwrap()]);
+        String::from_utf8_lossy(&status.stdout).to_string()
+    };
+    let t1 = Instant::now();
+    let mut text = status_text();
+    while text.contains("running") && t1.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(100));
+        text = status_text();
+    }
+    assert!(!text.contains("running"), "a worker outlived SIGKILL by 10 s:\n{text}");
     if killed_before_end {
         assert!(text.contains("partial"), "{text}");
     }
