@@ -72,6 +72,7 @@ fn relaxation_json(r: &Relaxation) -> Value {
             "a0_stderr": finite(r.a0_stderr),
             "a_inf_stderr": finite(r.a_inf_stderr),
             "points": r.points,
+            "strain_range": r.strain_range,
         }),
         Verdict::FasterThanFirstPoint => json!({
             "resolved": false,
@@ -85,7 +86,15 @@ fn relaxation_json(r: &Relaxation) -> Value {
             "verdict": r.verdict,
             "points": r.points,
             "kappa_inv_above": 0.5 * (r.strain_range[1] - r.strain_range[0]),
+            "strain_range": r.strain_range,
             "note": "still changing at the end of the run: longer than the run",
+        }),
+        Verdict::NotExponential => json!({
+            "resolved": false,
+            "verdict": r.verdict,
+            "points": r.points,
+            "strain_range": r.strain_range,
+            "note": "a significant change that levelled off within the run: not resolved by an exponential",
         }),
         Verdict::NoRelaxation => json!({
             "resolved": false,

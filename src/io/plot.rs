@@ -36,6 +36,8 @@ pub struct Series {
     pub open: bool,
     /// Error bars: the standard error of each y (empty: none; NaN: none for that point).
     pub y_err: Vec<f64>,
+    /// Each point is a lower bound ("at least"): drawn as an upward triangle, without a line.
+    pub lower_bound: bool,
 }
 
 /// A panel: axes with series.
@@ -85,6 +87,17 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     }
 }
 
+/// A tick label with four significant digits and no trailing zeros (a log axis's ticks are
+/// sums like 0.1 + 0.1, which print as 0.20000000000000001 otherwise).
+fn tick_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{v:.digits$}");
+    if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+}
+
 fn draw_panel<DB, X, Y>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
@@ -110,6 +123,8 @@ where
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
+        .x_label_formatter(&|v| tick_label(*v))
+        .y_label_formatter(&|v| tick_label(*v))
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(RGBColor(235, 235, 235))
@@ -129,6 +144,20 @@ where
                 .map(|(a, b)| (*a, *b))
                 .collect();
         let style = ShapeStyle::from(&colour).stroke_width(if s.markers { 2 } else { 1 });
+        if s.lower_bound {
+            let (_, radius) = marker_style(colour, true);
+            let marker = ShapeStyle::from(&colour).stroke_width(2);
+            let size = radius + 2;
+            let drawn = chart
+                .draw_series(points.iter().map(|&p| TriangleMarker::new(p, size, marker)))
+                .map_err(|e| err(e.to_string()))?;
+            if !s.label.is_empty() {
+                drawn.label(&s.label).legend(move |(x, y)| {
+                    EmptyElement::at((x + 11, y)) + TriangleMarker::new((0, 0), size, marker)
+                });
+            }
+            continue;
+        }
         let drawn = chart
             .draw_series(LineSeries::new(points.clone(), style))
             .map_err(|e| err(e.to_string()))?;
@@ -246,5 +275,22 @@ fn marker_style(colour: RGBColor, open: bool) -> (ShapeStyle, i32) {
         (ShapeStyle::from(&colour).stroke_width(2), 4)
     } else {
         (ShapeStyle::from(&colour).filled(), 3)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(0.1 + 0.1), "0.2");
+        assert_eq!(tick_label(0.30000000000000004), "0.3");
+        assert_eq!(tick_label(1.0), "1");
+        assert_eq!(tick_label(0.001), "0.001");
+        assert_eq!(tick_label(2.5e-5), "0.000025");
+        assert_eq!(tick_label(1234.6), "1235");
+        assert_eq!(tick_label(-0.75), "-0.75");
+        assert_eq!(tick_label(0.0), "0");
     }
 }

@@ -15,7 +15,8 @@
 //!   kept;
 //! - a verdict that tells apart the ways a relaxation can fail to be resolved: faster than the
 //!   first point (the value at γ_acc = 0 differs from a flat series: it relaxed within the first
-//!   cycle), slower than the run (a significant drift with no plateau), or none at all.
+//!   cycle), slower than the run (a significant drift with no plateau), a change that levelled
+//!   off but is not an exponential (e.g. a delayed onset), or none at all.
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use serde::Serialize;
@@ -36,6 +37,11 @@ pub enum Verdict {
     FasterThanFirstPoint,
     /// A significant change with no plateau: κ⁻¹ is longer than the run.
     SlowerThanRun,
+    /// A significant change that levelled off within the run but that the exponential does not
+    /// resolve (κ⁻¹'s error above [`MAX_RELATIVE_ERROR`] or the amplitude within its error),
+    /// e.g. a delayed onset followed by a fall: the change is real, an exponential's time scale
+    /// is not a description of it.
+    NotExponential,
     /// No significant change.
     NoRelaxation,
 }
@@ -318,7 +324,9 @@ pub fn fit_relaxation(x: &[f64], y: &[f64], initial: Option<(f64, f64)>) -> Rela
         Verdict::Resolved
     } else if changed && fit.kappa_inv >= 0.5 * range {
         Verdict::SlowerThanRun
-    } else if start_off && !changed {
+    } else if changed {
+        Verdict::NotExponential
+    } else if start_off {
         Verdict::FasterThanFirstPoint
     } else {
         Verdict::NoRelaxation
@@ -409,6 +417,35 @@ mod tests {
         let ok = fit_relaxation(&x, &y, Some((0.0, 0.6)));
         assert_eq!(ok.verdict, Verdict::Resolved, "{ok:?}");
         assert!((ok.kappa_inv - 8.0).abs() < 3.0 * ok.kappa_inv_stderr + 0.1, "{ok:?}");
+    }
+
+    /// The shape of a frictional run at μp = 1 (paper-lite-fig2, J' = 0.1): S2 holds at 0.59
+    /// for a strain of 8, falls to 0.07 by 20 and then fluctuates slowly around 0.12. A change
+    /// of 0.5 is never "no relaxation", whether or not an exponential resolves it.
+    #[test]
+    fn a_delayed_fall_is_a_relaxation_even_when_not_exponential() {
+        let mut rng = Rng::new(12);
+        let x: Vec<f64> = (1..=100).map(|k| k as f64 * 0.4).collect();
+        let mut e = 0.0;
+        let y: Vec<f64> = x
+            .iter()
+            .map(|&g| {
+                e = 0.95 * e + 0.02 * (rng.uniform() - 0.5);
+                let mean = if g < 8.0 { 0.59 } else { (0.59 - 0.52 * (g - 8.0) / 12.0).max(0.12) };
+                mean + e
+            })
+            .collect();
+        let fit = fit_relaxation(&x, &y, Some((0.0, 0.58)));
+        assert!(matches!(fit.verdict, Verdict::Resolved | Verdict::NotExponential), "{fit:?}");
+        // A straight step down is not an exponential from the first point: the fit cannot
+        // resolve it, and the verdict says so instead of "none".
+        let step: Vec<f64> = x
+            .iter()
+            .map(|&g| if g < 14.0 { 0.6 } else { 0.1 } + 0.002 * (rng.uniform() - 0.5))
+            .collect();
+        let fit = fit_relaxation(&x, &step, Some((0.0, 0.6)));
+        assert_ne!(fit.verdict, Verdict::NoRelaxation, "{fit:?}");
+        assert_ne!(fit.verdict, Verdict::FasterThanFirstPoint, "{fit:?}");
     }
 
     /// Strongly correlated residuals (AR(1), ρ = 0.9): the covariance error alone assumes

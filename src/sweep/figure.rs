@@ -14,10 +14,21 @@
 //!   η = μ(J)/J against φ(J) or Z(J) from the fits.
 //! - `kappa-friction`: κ⁻¹ of S2 (pre-sheared) against μp at each J', normalised by its value
 //!   at the largest μp, with the fit κ⁻¹ = a μp^−β + 1 (Fig. 2; the paper: β = 3.1 ± 0.3).
+//!   κ⁻¹ is the strain of the relaxation from the pre-sheared order to the non-directional
+//!   state, so a fit counts only if its plateau A∞ lies more than half of the way there (closer
+//!   to the non-directional S2 — a random preparation's in the same sweep, else 0 — than to the
+//!   start). A run that covered less than half of the way (an arrested plateau, a drift, no
+//!   change) is drawn as a lower bound: had S2 relaxed exponentially towards the
+//!   non-directional state, covering less than half in a strain L means κ⁻¹ > L/ln 2.
 //! - `kappa-amplitude`: the same against γ0 at μp = 0, normalised at the largest γ0 (SI).
+//! - `evolution`: θ_{e·ŷ}, S2, φ and Z per cycle against the accumulated strain (Fig. 1 and the
+//!   SI evolutions), frictional runs left, frictionless right, with the fitted relaxations
+//!   (black) where resolved.
 
 use super::{Manifest, PointState};
+use crate::headless::summary::per_cycle_means;
 use crate::io::plot::{PALETTE, Panel, Series, plot_png, plot_svg};
+use crate::io::table::read_csv;
 use crate::scene::preset::PreparationKind;
 use crate::scene::{Preset, UsageError};
 use anyhow::{Context, Result};
@@ -43,6 +54,8 @@ pub enum FigureName {
     KappaFriction,
     /// κ⁻¹(S2) against γ0 at μp = 0.
     KappaAmplitude,
+    /// θ, S2, φ, Z against the accumulated strain (Fig. 1).
+    Evolution,
 }
 
 /// One finished point as a figure sees it.
@@ -60,6 +73,18 @@ pub struct FigurePoint {
     pub steady: BTreeMap<String, (f64, f64)>,
     /// κ⁻¹ of S2 and its error, if resolved.
     pub kappa_inv_s2: Option<(f64, f64)>,
+    /// The fitted plateau A∞ of S2, if resolved.
+    pub s2_plateau: Option<f64>,
+    /// S2 of the first cycle (the start of the relaxation).
+    pub s2_start: f64,
+    /// The accumulated strain the run covered.
+    pub run_strain: f64,
+    /// The point's directory (its tables, for `evolution`).
+    pub dir: PathBuf,
+    /// Samples per oscillation period (to average θ per cycle).
+    pub samples_per_cycle: usize,
+    /// The resolved relaxation fits by quantity: (A0, A∞, κ⁻¹, first strain of the fit).
+    pub fits: BTreeMap<String, [f64; 4]>,
 }
 
 fn number(v: Option<&Value>) -> f64 {
@@ -100,10 +125,18 @@ pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
             let s2 = summary.pointer("/relaxation/nematic_order");
             let resolved =
                 s2.and_then(|r| r.get("resolved")).and_then(Value::as_bool) == Some(true);
-            let kappa_inv_s2 = resolved.then(|| {
-                let r = s2.unwrap_or(&Value::Null);
-                (number(r.get("kappa_inv")), number(r.get("kappa_inv_stderr")))
-            });
+            let fitted = s2.filter(|_| resolved).unwrap_or(&Value::Null);
+            let kappa_inv_s2 = resolved
+                .then(|| (number(fitted.get("kappa_inv")), number(fitted.get("kappa_inv_stderr"))));
+            let s2_plateau = resolved.then(|| number(fitted.get("a_inf")));
+            let cycles = read_csv(&pdir.join("cycles.csv")).ok();
+            let s2_start = cycles
+                .as_ref()
+                .and_then(|(h, rows)| {
+                    let k = h.iter().position(|c| c == "nematic_order")?;
+                    rows.first()?.get(k).copied()
+                })
+                .unwrap_or(f64::NAN);
             out.push(FigurePoint {
                 friction: preset.particles.friction,
                 strain_amplitude: preset.drive.strain_amplitude,
@@ -111,10 +144,66 @@ pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
                 presheared: preset.preparation.kind == PreparationKind::Presheared,
                 steady,
                 kappa_inv_s2,
+                s2_plateau,
+                s2_start,
+                run_strain: number(summary.pointer("/run/accumulated_strain")),
+                samples_per_cycle: preset.measure.samples_per_cycle as usize,
+                fits: resolved_fits(&summary, cycles.as_ref()),
+                dir: pdir,
             });
         }
     }
     Ok(out)
+}
+
+/// The resolved relaxations of a summary, by quantity: (A0, A∞, κ⁻¹, the fit's first strain;
+/// summaries before `strain_range` was written start at the first cycle).
+fn resolved_fits(
+    summary: &Value,
+    cycles: Option<&(Vec<String>, Vec<Vec<f64>>)>,
+) -> BTreeMap<String, [f64; 4]> {
+    let first_cycle = cycles
+        .and_then(|(h, rows)| {
+            let k = h.iter().position(|c| c == "accumulated_strain")?;
+            rows.first()?.get(k).copied()
+        })
+        .unwrap_or(f64::NAN);
+    let mut out = BTreeMap::new();
+    if let Some(Value::Object(m)) = summary.get("relaxation") {
+        for (key, r) in m {
+            if r.get("resolved").and_then(Value::as_bool) != Some(true) {
+                continue;
+            }
+            let x0 = r.pointer("/strain_range/0").and_then(Value::as_f64).unwrap_or(first_cycle);
+            out.insert(
+                key.clone(),
+                [number(r.get("a0")), number(r.get("a_inf")), number(r.get("kappa_inv")), x0],
+            );
+        }
+    }
+    out
+}
+
+/// Per-cycle values of `key` of a finished point against the accumulated strain: φ, Z and S2
+/// from `cycles.csv`, θ as the per-cycle mean of `timeseries.csv` (as the summary fits them).
+fn per_cycle_series(p: &FigurePoint, key: &str) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (header, rows) = read_csv(&p.dir.join("cycles.csv"))?;
+    let column = |h: &[String], rows: &[Vec<f64>], name: &str| -> Result<Vec<f64>> {
+        let k = h
+            .iter()
+            .position(|c| c == name)
+            .with_context(|| format!("{}: no column {name}", p.dir.display()))?;
+        Ok(rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
+    };
+    let x = column(&header, &rows, "accumulated_strain")?;
+    let y = if key == "mean_angle_deg" {
+        let (h, ts) = read_csv(&p.dir.join("timeseries.csv"))?;
+        per_cycle_means(&column(&h, &ts, key)?, p.samples_per_cycle)
+    } else {
+        column(&header, &rows, key)?
+    };
+    let n = x.len().min(y.len());
+    Ok((x[..n].to_vec(), y[..n].to_vec()))
 }
 
 /// A fitted steady-shear law from `steady_curves.fits.json`: (c, a, n) of c ∓ a J^{…}.
@@ -167,6 +256,45 @@ fn mean_of_runs(runs: &[(f64, f64, f64)]) -> (f64, f64, f64) {
         (false, _) => spread,
     };
     (x, y, e)
+}
+
+/// How far a pre-sheared run's S2 relaxed towards the non-directional state.
+enum Extent {
+    /// A resolved exponential whose plateau lies more than half of the way: κ⁻¹ and its error.
+    Complete(f64, f64),
+    /// The run ended less than half of the way (by its steady S2): κ⁻¹ is above L/ln 2.
+    LessThanHalf,
+    /// More than half of the way by the data, but no resolved exponential (or no data).
+    Unresolved,
+}
+
+/// The non-directional S2 of point `p`'s scene: the mean steady S2 of the random preparations
+/// at the same μp, γ0 and J' among `all`, or 0 (isotropy) if there are none.
+fn non_directional_s2(p: &FigurePoint, all: &[FigurePoint]) -> f64 {
+    let values: Vec<f64> = all
+        .iter()
+        .filter(|q| {
+            !q.presheared
+                && q.friction == p.friction
+                && q.strain_amplitude == p.strain_amplitude
+                && q.nominal_viscous_number == p.nominal_viscous_number
+        })
+        .filter_map(|q| q.steady.get("nematic_order").map(|v| v.0))
+        .collect();
+    if values.is_empty() { 0.0 } else { values.iter().sum::<f64>() / values.len() as f64 }
+}
+
+/// [`Extent`] of `p`: "more than half of the way" means the value (the fitted plateau A∞, or
+/// the steady S2 at the end) is closer to the non-directional S2 than to the start.
+fn relaxation_extent(p: &FigurePoint, all: &[FigurePoint]) -> Extent {
+    let nd = non_directional_s2(p, all);
+    let past_half = |value: f64| value - nd < p.s2_start - value;
+    let end = p.steady.get("nematic_order").map_or(f64::NAN, |v| v.0);
+    match (p.kappa_inv_s2, p.s2_plateau) {
+        (Some((k, e)), Some(a_inf)) if past_half(a_inf) => Extent::Complete(k, e),
+        _ if end.is_finite() && p.s2_start.is_finite() && !past_half(end) => Extent::LessThanHalf,
+        _ => Extent::Unresolved,
+    }
 }
 
 /// What `draw` did: the output files and the fits it printed.
@@ -249,6 +377,7 @@ fn amplitude_series(
                 colour: PALETTE[ci % PALETTE.len()],
                 markers: true,
                 open: pre,
+                ..Default::default()
             });
         }
     }
@@ -277,7 +406,10 @@ pub fn draw(
     let mut csv = String::from("figure,panel,series,x,y,y_err\n");
     let mut report = FigureReport { points: 0, ..Default::default() };
     let mut panels = Vec::new();
-    let fig = format!("{name:?}");
+    // The CLI's name of the figure (`kappa-friction`), as the user typed it.
+    let fig = clap::ValueEnum::to_possible_value(&name)
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_else(|| format!("{name:?}"));
     match name {
         FigureName::Phi
         | FigureName::Contacts
@@ -389,37 +521,58 @@ pub fn draw(
                 y_label: "κ⁻¹ / κ⁻¹(ref)".into(),
                 log_x: true,
                 log_y: true,
-                legend_upper_right: true,
+                // Lower bounds sit high at small μp, the normalised points low at large μp.
+                legend_upper_right: false,
                 ..Default::default()
             };
             let chosen: Vec<&FigurePoint> = points
                 .iter()
                 .filter(|p| p.presheared && (friction_axis || p.friction == 0.0))
                 .collect();
+            let abscissa = |p: &FigurePoint| {
+                if friction_axis { p.friction } else { p.strain_amplitude }
+            };
             let mut js: Vec<f64> = chosen.iter().map(|p| p.nominal_viscous_number).collect();
             js.sort_by(f64::total_cmp);
             js.dedup();
             for (ci, j) in js.iter().enumerate() {
-                let pts: Vec<(f64, f64, f64)> = chosen
-                    .iter()
-                    .filter(|p| p.nominal_viscous_number == *j)
-                    .filter_map(|p| {
-                        let (k, e) = p.kappa_inv_s2?;
-                        Some((if friction_axis { p.friction } else { p.strain_amplitude }, k, e))
-                    })
-                    .filter(|p| p.0 > 0.0)
-                    .collect();
-                if pts.is_empty() {
-                    continue;
+                let mut complete = Vec::new();
+                let mut bounds: BTreeMap<u64, (f64, f64)> = BTreeMap::new();
+                let mut unresolved = 0;
+                for p in chosen.iter().filter(|p| p.nominal_viscous_number == *j) {
+                    let x = abscissa(p);
+                    if x <= 0.0 {
+                        continue;
+                    }
+                    match relaxation_extent(p, &points) {
+                        Extent::Complete(k, e) => complete.push((x.to_bits(), (x, k, e))),
+                        Extent::LessThanHalf => {
+                            // The smallest bound of the seeds at this abscissa.
+                            let bound = p.run_strain / std::f64::consts::LN_2;
+                            let entry = bounds.entry(x.to_bits()).or_insert((x, bound));
+                            entry.1 = entry.1.min(bound);
+                        }
+                        Extent::Unresolved => unresolved += 1,
+                    }
                 }
                 // Seeds at the same abscissa are averaged.
-                let mut pts = average_groups(pts.into_iter().map(|p| (p.0.to_bits(), p)));
+                let mut pts = average_groups(complete);
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let reference = pts.last().map(|p| p.1).unwrap_or(1.0);
+                for p in &pts {
+                    bounds.remove(&p.0.to_bits());
+                }
+                let series = format!("J' = {j}");
+                let Some(reference) = pts.last().map(|p| p.1) else {
+                    report.fits.push(format!(
+                        "J' = {j}: no relaxation to the non-directional state to normalise by \
+                         ({} lower bounds, {unresolved} unresolved): not drawn",
+                        bounds.len()
+                    ));
+                    continue;
+                };
                 let x: Vec<f64> = pts.iter().map(|p| p.0).collect();
                 let y: Vec<f64> = pts.iter().map(|p| p.1 / reference).collect();
                 let e: Vec<f64> = pts.iter().map(|p| p.2 / reference).collect();
-                let series = format!("J' = {j}");
                 for k in 0..x.len() {
                     let _ = writeln!(csv, "{fig},,\"{series}\",{},{},{}", x[k], y[k], e[k]);
                 }
@@ -440,6 +593,29 @@ pub fn draw(
                         ..Default::default()
                     });
                 }
+                if !bounds.is_empty() {
+                    let label = format!("{series}: lower bound (less than half relaxed)");
+                    let (bx, by): (Vec<f64>, Vec<f64>) =
+                        bounds.values().map(|&(x, b)| (x, b / reference)).unzip();
+                    for (x, y) in bx.iter().zip(&by) {
+                        let _ = writeln!(csv, "{fig},,\"{label}\",{x},{y},");
+                    }
+                    report.points += bx.len();
+                    panel.series.push(Series {
+                        label,
+                        x: bx,
+                        y: by,
+                        colour: PALETTE[ci % PALETTE.len()],
+                        lower_bound: true,
+                        ..Default::default()
+                    });
+                }
+                if unresolved > 0 {
+                    report.fits.push(format!(
+                        "J' = {j}: {unresolved} run(s) relaxed more than half of the way without \
+                         a resolved exponential: not drawn"
+                    ));
+                }
                 panel.series.push(Series {
                     label: series,
                     x,
@@ -448,16 +624,109 @@ pub fn draw(
                     colour: PALETTE[ci % PALETTE.len()],
                     markers: true,
                     open: true,
+                    ..Default::default()
                 });
             }
             panels.push(panel);
+        }
+        FigureName::Evolution => {
+            let quantities = [
+                ("mean_angle_deg", "θ_e·ŷ (°)"),
+                ("nematic_order", "S2"),
+                ("packing_fraction", "φ"),
+                ("contact_number", "Z"),
+            ];
+            for (key, label) in quantities {
+                for (tag, frictional) in [("frictional", true), ("frictionless, μp = 0", false)] {
+                    let mut panel = Panel {
+                        title: format!("{label}, {tag}"),
+                        x_label: "γ_acc".into(),
+                        y_label: label.into(),
+                        legend_upper_right: true,
+                        ..Default::default()
+                    };
+                    let mine: Vec<&FigurePoint> =
+                        points.iter().filter(|p| (p.friction > 0.0) == frictional).collect();
+                    // One colour per (μp, γ0, J'); seeds share it and only the first is labelled.
+                    let group = |p: &FigurePoint| {
+                        (
+                            p.friction.to_bits(),
+                            p.strain_amplitude.to_bits(),
+                            p.nominal_viscous_number.to_bits(),
+                        )
+                    };
+                    let mut groups: Vec<_> = mine.iter().map(|p| group(p)).collect();
+                    groups.sort();
+                    groups.dedup();
+                    let mut labelled = std::collections::BTreeSet::new();
+                    let mut fit_labelled = false;
+                    for p in &mine {
+                        let (x, y) = per_cycle_series(p, key)?;
+                        let ci = groups.iter().position(|g| *g == group(p)).unwrap_or(0);
+                        let prep = if p.presheared { "pre-sheared" } else { "random" };
+                        let series = format!(
+                            "μp = {}, γ0 = {}, J' = {} ({prep})",
+                            p.friction, p.strain_amplitude, p.nominal_viscous_number
+                        );
+                        for (a, b) in x.iter().zip(&y) {
+                            let _ =
+                                writeln!(csv, "{fig},\"{}\",\"{series}\",{a},{b},", panel.title);
+                        }
+                        report.points += x.len();
+                        if let Some(&[a0, a_inf, kappa_inv, x0]) = p.fits.get(key) {
+                            let x1 = x.last().copied().unwrap_or(x0);
+                            let xs: Vec<f64> =
+                                (0..=100).map(|m| x0 + (x1 - x0) * m as f64 / 100.0).collect();
+                            let ys = xs
+                                .iter()
+                                .map(|g| a_inf + (a0 - a_inf) * (-(g - x0) / kappa_inv).exp())
+                                .collect();
+                            panel.series.push(Series {
+                                label: if fit_labelled {
+                                    String::new()
+                                } else {
+                                    "exponential fit".into()
+                                },
+                                x: xs,
+                                y: ys,
+                                colour: (0, 0, 0),
+                                ..Default::default()
+                            });
+                            fit_labelled = true;
+                        }
+                        let label = if labelled.insert((group(p), p.presheared)) {
+                            series
+                        } else {
+                            String::new()
+                        };
+                        // Drawn under the fits: insert before them.
+                        panel.series.insert(
+                            0,
+                            Series {
+                                label,
+                                x,
+                                y,
+                                colour: PALETTE[ci % PALETTE.len()],
+                                markers: true,
+                                open: p.presheared,
+                                ..Default::default()
+                            },
+                        );
+                    }
+                    panels.push(panel);
+                }
+            }
         }
     }
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .with_context(|| format!("creating {}", parent.display()))?;
     }
-    let grid = if panels.len() == 4 { (2, 2) } else { (1, panels.len()) };
+    let grid = match panels.len() {
+        4 => (2, 2),
+        8 => (4, 2),
+        n => (1, n),
+    };
     let size = (700 * grid.1 as u32, 560 * grid.0 as u32);
     plot_png(out, size, &panels, grid)?;
     let svg = out.with_extension("svg");
@@ -481,5 +750,43 @@ mod tests {
         assert!((beta - 3.0).abs() < 0.01, "β = {beta}");
         assert!((a - 0.4).abs() < 0.01, "a = {a}");
         assert!(err > 0.0 && err < 0.1, "error {err}");
+    }
+
+    fn point(presheared: bool, start: f64, end: f64, fit: Option<(f64, f64)>) -> FigurePoint {
+        FigurePoint {
+            friction: 0.4,
+            strain_amplitude: 0.1,
+            nominal_viscous_number: 0.1,
+            presheared,
+            steady: [("nematic_order".to_string(), (end, 0.001))].into_iter().collect(),
+            kappa_inv_s2: fit.map(|(k, _)| (k, 0.1 * k)),
+            s2_plateau: fit.map(|(_, a_inf)| a_inf),
+            s2_start: start,
+            run_strain: 40.0,
+            dir: PathBuf::new(),
+            samples_per_cycle: 60,
+            fits: BTreeMap::new(),
+        }
+    }
+
+    /// κ⁻¹ of Fig. 2 is the relaxation towards the non-directional state: a resolved fit
+    /// counts only past half of the way, a run short of half is a lower bound, and the
+    /// non-directional S2 is the random preparation's when the sweep has one.
+    #[test]
+    fn relaxations_count_only_past_half_of_the_way_to_the_non_directional_state() {
+        // The paper-lite-fig2 cases: μp = 0.05 relaxes 0.92 → 0.87 (an ordered plateau), μp =
+        // 0.4 relaxes 0.82 → 0.05.
+        let arrested = point(true, 0.92, 0.871, Some((9.7, 0.869)));
+        let relaxed = point(true, 0.82, 0.06, Some((30.0, 0.054)));
+        let all = vec![arrested.clone(), relaxed.clone()];
+        assert!(matches!(relaxation_extent(&arrested, &all), Extent::LessThanHalf));
+        assert!(matches!(relaxation_extent(&relaxed, &all), Extent::Complete(k, _) if k == 30.0));
+        // A run that fell past half without a resolved fit is neither a point nor a bound.
+        let fell = point(true, 0.6, 0.12, None);
+        assert!(matches!(relaxation_extent(&fell, &all), Extent::Unresolved));
+        // With a random preparation at S2 = 0.85 in the sweep, 0.92 → 0.869 is past half.
+        let random = point(false, 0.85, 0.85, None);
+        let with_random = vec![arrested.clone(), random];
+        assert!(matches!(relaxation_extent(&arrested, &with_random), Extent::Complete(..)));
     }
 }

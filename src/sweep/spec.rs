@@ -341,8 +341,10 @@ pub fn format_slurm_time(secs: u64) -> String {
 pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
     ("tiny", include_str!("../../presets/sweeps/tiny.toml")),
     ("friction-amplitude", include_str!("../../presets/sweeps/friction-amplitude.toml")),
+    ("paper-lite-fig1", include_str!("../../presets/sweeps/paper-lite-fig1.toml")),
     ("paper-lite-fig2", include_str!("../../presets/sweeps/paper-lite-fig2.toml")),
     ("paper-lite-fig3", include_str!("../../presets/sweeps/paper-lite-fig3.toml")),
+    ("paper-lite-fig2-long", include_str!("../../presets/sweeps/paper-lite-fig2-long.toml")),
     ("paper-fig2", include_str!("../../presets/sweeps/paper-fig2.toml")),
     ("paper-fig3", include_str!("../../presets/sweeps/paper-fig3.toml")),
 ];
