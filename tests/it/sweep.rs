@@ -128,6 +128,25 @@ fn a_local_sweep_runs_every_point_once_and_tabulates_them() {
             && r[4].parse::<f64>().is_ok_and(|v| v > 0.0)),
         "{csv}"
     );
+    // Fig. 1: the per-cycle values of every run, read back from its own cycles.csv (S2) and
+    // its timeseries.csv averaged per cycle (θ), in 8 panels (4 quantities × 2 frictions).
+    let evo = base.join("fig/evolution.png");
+    ok(&["figure", "evolution", "--from", dir.to_str().unwrap(), "--out", evo.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(evo.with_extension("csv")).unwrap();
+    let panels: std::collections::BTreeSet<&str> =
+        csv.lines().skip(1).filter_map(|l| l.split('"').nth(1)).collect();
+    assert_eq!(panels.len(), 8, "{panels:?}");
+    let point = dir.join("points/friction=0.4_seed=1");
+    let cycles = std::fs::read_to_string(point.join("cycles.csv")).unwrap();
+    let header: Vec<&str> = cycles.lines().next().unwrap().split(',').collect();
+    let k = header.iter().position(|h| *h == "nematic_order").unwrap();
+    let first: f64 = cycles.lines().nth(1).unwrap().split(',').nth(k).unwrap().parse().unwrap();
+    let drawn: Vec<f64> = csv
+        .lines()
+        .filter(|l| l.contains("\"S2, frictional\""))
+        .map(|l| l.rsplit(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(drawn.contains(&first), "the first cycle's S2 {first} is drawn: {drawn:?}");
     // A point that is not finished is missing from the figure, not invented.
     std::fs::remove_file(dir.join("points/friction=0.4_seed=2/summary.json")).unwrap();
     let plotted = figure();
