@@ -4,6 +4,7 @@
 pub const BUILTIN: &[(&str, &str)] = &[
     ("quick", include_str!("../../presets/quick.toml")),
     ("demo", include_str!("../../presets/demo.toml")),
+    ("teach", include_str!("../../presets/teach.toml")),
     ("teach-n1000", include_str!("../../presets/teach-n1000.toml")),
     ("fig1-frictional-presheared", include_str!("../../presets/fig1-frictional-presheared.toml")),
     ("fig1-frictional-random", include_str!("../../presets/fig1-frictional-random.toml")),

@@ -10,14 +10,14 @@ use super::worker::{WorkerConfig, WorkerHandle};
 use crate::render::ColourMode;
 use crate::render::SceneStyle;
 use crate::scene::Preset;
-use crate::scene::demo::{SCENES, demo_presets};
+use crate::scene::demo::{SCENES, TEACHING_SCENE, comparison_presets};
 use crate::scene::preset::PreparationKind;
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
 
 /// The name of the comparison in the preset picker.
-pub const COMPARISON: &str = "comparison (demo: μp = 0 vs 0.4)";
+pub const COMPARISON: &str = "comparison (teach: μp = 0 vs 0.4)";
 
 /// What the viewer shows.
 #[derive(Clone, Debug, PartialEq)]
@@ -142,7 +142,7 @@ impl ViewerState {
     pub fn presets_of(scene: &Scene, sets: &[String]) -> Result<Vec<(String, Preset)>> {
         Ok(match scene {
             Scene::Comparison => {
-                let presets = demo_presets(sets)?;
+                let presets = comparison_presets(TEACHING_SCENE, sets)?;
                 SCENES
                     .iter()
                     .zip(presets)

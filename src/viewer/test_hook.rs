@@ -7,7 +7,9 @@
 //! (stopped [`MOVIE_FRAMES`] frames later, and waited for), scrolls, drags and double-clicks on
 //! the canvas through egui's input (noting zoom and pan after each), and notes the first hover
 //! readout. Timing options: `ARREST_VIEW_TEST_FRAMES` (frames timed), `ARREST_VIEW_TEST_PAUSED`
-//! (pause the simulations first), `ARREST_VIEW_TEST_MEASURE_AFTER` (seconds to wait first).
+//! (pause the simulations first), `ARREST_VIEW_TEST_MEASURE_AFTER` (seconds to wait first),
+//! `ARREST_VIEW_TEST_KEEP_GAMMA0` (leave the scene's γ0; the report's `sides` then say what a
+//! teacher sees: each side's accumulated strain and S2 at the start and at the measurement).
 //! Not for users: nothing in the UI refers to it.
 
 use super::canvas::{Hover, View};
@@ -15,7 +17,7 @@ use super::panels::Action;
 use super::protocol::{Command, WorkerStatus};
 use super::state::ViewerState;
 use anyhow::{Context, Result};
-use serde_json::json;
+use serde_json::{Value, json};
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -85,6 +87,9 @@ pub struct TestHook {
     events: Vec<egui::Event>,
     /// Frames timed (`ARREST_VIEW_TEST_FRAMES`, default [`MEASURED_FRAMES`]).
     measured_frames: usize,
+    /// The γ0 the script sets ([`TEST_STRAIN_AMPLITUDE`], or the scene's own with
+    /// `ARREST_VIEW_TEST_KEEP_GAMMA0`).
+    gamma0: f64,
 }
 
 impl TestHook {
@@ -99,6 +104,7 @@ impl TestHook {
             report: serde_json::Map::new(),
             image: Arc::new(Mutex::new(None)),
             events: Vec::new(),
+            gamma0: TEST_STRAIN_AMPLITUDE,
             measured_frames: std::env::var("ARREST_VIEW_TEST_FRAMES")
                 .ok()
                 .and_then(|v| v.parse::<usize>().ok())
@@ -166,7 +172,21 @@ impl TestHook {
                     self.report.insert("steps_second".into(), json!(Self::steps(state)));
                     self.report.insert("frames_between".into(), json!(self.frame - *from_frame));
                     let sent = state.sims.iter().map(|s| s.received).collect();
-                    state.set_strain_amplitude(0, TEST_STRAIN_AMPLITUDE);
+                    // ARREST_VIEW_TEST_KEEP_GAMMA0: the scene's own γ0 (what a teacher sees),
+                    // the slider is set to the value it already has.
+                    let keep = std::env::var_os("ARREST_VIEW_TEST_KEEP_GAMMA0")
+                        .is_some_and(|v| !v.is_empty());
+                    let gamma0 = if keep {
+                        state.sims[0]
+                            .latest
+                            .as_ref()
+                            .and_then(|l| l.params.strain_amplitude)
+                            .unwrap_or(TEST_STRAIN_AMPLITUDE)
+                    } else {
+                        TEST_STRAIN_AMPLITUDE
+                    };
+                    self.gamma0 = gamma0;
+                    state.set_strain_amplitude(0, gamma0);
                     requests.push(Action::Screenshot);
                     requests.push(Action::ToggleRrd);
                     let n = state.sims.len();
@@ -180,7 +200,7 @@ impl TestHook {
                     }
                     snapshots[k] = sim.received - sent[k];
                     let g = sim.latest.as_ref().and_then(|l| l.params.strain_amplitude);
-                    if g.is_some_and(|g| (g - TEST_STRAIN_AMPLITUDE).abs() < 1e-12) {
+                    if g.is_some_and(|g| (g - self.gamma0).abs() < 1e-12) {
                         seen[k] = g;
                     }
                 }
@@ -191,7 +211,7 @@ impl TestHook {
                         state.broadcast(Command::Pause);
                         self.report.insert("measured_paused".into(), json!(true));
                     }
-                    self.report.insert("gamma0_requested".into(), json!(TEST_STRAIN_AMPLITUDE));
+                    self.report.insert("gamma0_requested".into(), json!(self.gamma0));
                     self.report.insert("gamma0_seen".into(), json!(seen));
                     self.report.insert("snapshots_until_seen".into(), json!(snapshots));
                     // ARREST_VIEW_TEST_MEASURE_AFTER=<seconds>: time the frames only after that
@@ -253,6 +273,29 @@ impl TestHook {
                     self.report.insert("history_samples".into(), json!(samples));
                     self.report.insert("cpu_ms_median".into(), json!(1e3 * median(&mut cp)));
                     self.report.insert("steps_after_measure".into(), json!(Self::steps(state)));
+                    // What a teacher sees by now: each side's accumulated strain and its S2 at
+                    // the start and at the end of the plotted history.
+                    let sides: Vec<Value> = state
+                        .sims
+                        .iter()
+                        .filter_map(|s| s.latest.as_ref())
+                        .map(|l| {
+                            let h = &l.history;
+                            json!({
+                                "friction": l.params.friction,
+                                "accumulated_strain": l.accumulated_strain,
+                                "steps_per_sec": l.steps_per_sec,
+                                "s2_first": h.nematic_order.first(),
+                                "s2_last": h.nematic_order.last(),
+                                "strain_last": h.accumulated_strain.last(),
+                            })
+                        })
+                        .collect();
+                    self.report.insert("sides".into(), json!(sides));
+                    self.report.insert(
+                        "seconds_at_measure".into(),
+                        json!(self.started.elapsed().as_secs_f64()),
+                    );
                     // The movie after the timing: its off-screen frames share the cores.
                     requests.push(Action::ToggleMovie);
                     self.phase = Phase::Movie { frames: 0 };
