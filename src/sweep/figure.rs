@@ -547,10 +547,10 @@ pub fn draw(
                     match relaxation_extent(p, &points) {
                         Extent::Complete(k, e) => complete.push((x.to_bits(), (x, k, e))),
                         Extent::LessThanHalf => {
-                            // The smallest bound of the seeds at this abscissa.
+                            // Each run's bound holds alone: the strongest (longest run) is drawn.
                             let bound = p.run_strain / std::f64::consts::LN_2;
                             let entry = bounds.entry(x.to_bits()).or_insert((x, bound));
-                            entry.1 = entry.1.min(bound);
+                            entry.1 = entry.1.max(bound);
                         }
                         Extent::Unresolved => unresolved += 1,
                     }

@@ -345,6 +345,10 @@ pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
     ("paper-lite-fig2", include_str!("../../presets/sweeps/paper-lite-fig2.toml")),
     ("paper-lite-fig3", include_str!("../../presets/sweeps/paper-lite-fig3.toml")),
     ("paper-lite-fig2-long", include_str!("../../presets/sweeps/paper-lite-fig2-long.toml")),
+    (
+        "paper-lite-kappa-amplitude",
+        include_str!("../../presets/sweeps/paper-lite-kappa-amplitude.toml"),
+    ),
     ("paper-fig2", include_str!("../../presets/sweeps/paper-fig2.toml")),
     ("paper-fig3", include_str!("../../presets/sweeps/paper-fig3.toml")),
 ];
