@@ -22,8 +22,8 @@
 //!   non-directional state, covering less than half in a strain L means κ⁻¹ > L/ln 2.
 //! - `kappa-amplitude`: the same against γ0 at μp = 0, normalised at the largest γ0 (SI).
 //! - `evolution`: θ_{e·ŷ}, S2, φ and Z per cycle against the accumulated strain (Fig. 1 and the
-//!   SI evolutions), frictional runs left, frictionless right, with the fitted relaxations
-//!   (black) where resolved.
+//!   SI evolutions), frictional runs left, frictionless right (one column if the sweeps have
+//!   one kind), with the fitted relaxations (black) where resolved.
 
 use super::{Manifest, PointState};
 use crate::headless::summary::per_cycle_means;
@@ -636,8 +636,16 @@ pub fn draw(
                 ("packing_fraction", "φ"),
                 ("contact_number", "Z"),
             ];
+            // A column only for the frictions the sweeps have.
+            let columns: Vec<(&str, bool)> =
+                [("frictional", true), ("frictionless, μp = 0", false)]
+                    .into_iter()
+                    .filter(|(_, frictional)| {
+                        points.iter().any(|p| (p.friction > 0.0) == *frictional)
+                    })
+                    .collect();
             for (key, label) in quantities {
-                for (tag, frictional) in [("frictional", true), ("frictionless, μp = 0", false)] {
+                for &(tag, frictional) in &columns {
                     let mut panel = Panel {
                         title: format!("{label}, {tag}"),
                         x_label: "γ_acc".into(),

@@ -346,6 +346,10 @@ pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
     ("paper-lite-fig3", include_str!("../../presets/sweeps/paper-lite-fig3.toml")),
     ("paper-lite-fig2-long", include_str!("../../presets/sweeps/paper-lite-fig2-long.toml")),
     (
+        "paper-lite-fig2-threshold",
+        include_str!("../../presets/sweeps/paper-lite-fig2-threshold.toml"),
+    ),
+    (
         "paper-lite-kappa-amplitude",
         include_str!("../../presets/sweeps/paper-lite-kappa-amplitude.toml"),
     ),
