@@ -11,7 +11,7 @@ use crate::render::ColourMode;
 use crate::scene::builtin::BUILTIN;
 use crate::scene::preset::PreparationKind;
 use egui::{Color32, RichText};
-use egui_plot::{Legend, Line, Plot, PlotPoints, Points};
+use egui_plot::{Line, Plot, PlotPoints, Points};
 
 /// The buttons the app carries out on the controls' (or the test script's) behalf: they need
 /// UI-side resources (the recorder thread) or affect every simulation at once.
@@ -312,7 +312,7 @@ fn envelope(x: &[f64], y: &[f64], columns: usize) -> Vec<[f64; 2]> {
     pts
 }
 
-/// One plot: its id, title, and whether it shows the fitted relaxation (and the legend).
+/// One plot: its id, title, and whether it shows the fitted relaxation.
 struct PlotSpec<'a> {
     id: &'a str,
     title: &'a str,
@@ -330,7 +330,7 @@ fn series_plot(
     let PlotSpec { id, title, fit } = spec;
     ui.vertical(|ui| {
         ui.label(RichText::new(title).small().strong());
-        let mut plot = Plot::new(id)
+        let plot = Plot::new(id)
             .show_background(false)
             // Only the coarser grid lines (at least 30 points apart; egui_plot's default starts at
             // 8): each line is shaded across the whole plot, and the fine ones cost about 1.5 ms
@@ -338,10 +338,6 @@ fn series_plot(
             .grid_spacing(egui::Rangef::new(PLOT_GRID_MIN_SPACING, 300.0))
             .width(width)
             .height((ui.available_height() - 6.0).max(120.0));
-        if fit {
-            // One legend is enough: the colours are the same in every plot.
-            plot = plot.legend(Legend::default().position(egui_plot::Corner::RightTop));
-        }
         // Physical pixel columns of the plot.
         let columns = (width * ui.ctx().pixels_per_point()).ceil() as usize;
         plot.allow_scroll(false).show(ui, |p| {
@@ -391,6 +387,22 @@ pub fn plots_ui(ui: &mut egui::Ui, state: &ViewerState) {
         ui.label("waiting for the first samples…");
         return;
     }
+    // The key, one line above the plots instead of a legend inside one: the plots are a
+    // fifth of the window wide, and a legend covered most of the S2 plot.
+    ui.horizontal(|ui| {
+        for (k, (label, s)) in sims.iter().enumerate() {
+            let colour = SIM_COLOURS[k % SIM_COLOURS.len()];
+            ui.label(RichText::new(label.as_str()).small().strong().color(colour));
+            if let Some(r) = &s.relaxation {
+                ui.label(RichText::new(format!("S2 fit κ⁻¹ = {:.1}", r.kappa_inv)).small());
+            }
+        }
+        ui.label(
+            RichText::new("faint line: samples · dots: per-cycle means · grey: fitted relaxation")
+                .small()
+                .weak(),
+        );
+    });
     let width = (ui.available_width() / 5.0 - 8.0).max(80.0);
     ui.horizontal(|ui| {
         series_plot(
