@@ -16,8 +16,8 @@
 //!   at the largest μp, with the fit κ⁻¹ = a μp^−β + 1 (Fig. 2; the paper: β = 3.1 ± 0.3).
 //!   κ⁻¹ is the strain of the relaxation from the pre-sheared order to the non-directional
 //!   state, so a fit counts only if its plateau A∞ lies more than half of the way there (closer
-//!   to the non-directional S2 — a random preparation's in the same sweep, else 0 — than to the
-//!   start). A run that covered less than half of the way (an arrested plateau, a drift, no
+//!   to the non-directional S2 — a random preparation's of the same scene among the sweeps read
+//!   ([`non_directional_s2`]), else 0 — than to the start). A run that covered less than half of the way (an arrested plateau, a drift, no
 //!   change) is drawn as a lower bound: had S2 relaxed exponentially towards the
 //!   non-directional state, covering less than half in a strain L means κ⁻¹ > L/ln 2.
 //! - `kappa-amplitude`: the same against γ0 at μp = 0, normalised at the largest γ0 (SI).
@@ -94,6 +94,9 @@ fn number(v: Option<&Value>) -> f64 {
 /// Every finished point of the sweep directories.
 pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
     let mut out = Vec::new();
+    // A preset (scene and seed) seen before is the same run — trajectories are deterministic —
+    // so a point that two sweeps share counts once, not as two seeds.
+    let mut seen = std::collections::HashSet::new();
     for dir in dirs {
         let manifest = Manifest::read(dir)?;
         for p in &manifest.points {
@@ -105,6 +108,9 @@ pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
                 .with_context(|| format!("reading {}/preset.toml", pdir.display()))?;
             let preset = Preset::from_toml(&text, &[])
                 .map_err(|e| UsageError(format!("{}/preset.toml: {e}", pdir.display())))?;
+            if !seen.insert(text.clone()) {
+                continue;
+            }
             let summary: Value = serde_json::from_str(
                 &std::fs::read_to_string(pdir.join("summary.json"))
                     .with_context(|| format!("reading {}/summary.json", pdir.display()))?,
@@ -269,19 +275,24 @@ enum Extent {
 }
 
 /// The non-directional S2 of point `p`'s scene: the mean steady S2 of the random preparations
-/// at the same μp, γ0 and J' among `all`, or 0 (isotropy) if there are none.
+/// at the same μp, γ0 and J' among `all`; failing that, of those at the same γ0 and J' with any
+/// μp (a random packing between walls is not isotropic: S2 ≈ 0.4–0.5 at N = 200, and it depends
+/// on μp only weakly); failing that, 0 (isotropy).
 fn non_directional_s2(p: &FigurePoint, all: &[FigurePoint]) -> f64 {
-    let values: Vec<f64> = all
-        .iter()
-        .filter(|q| {
-            !q.presheared
-                && q.friction == p.friction
-                && q.strain_amplitude == p.strain_amplitude
-                && q.nominal_viscous_number == p.nominal_viscous_number
-        })
-        .filter_map(|q| q.steady.get("nematic_order").map(|v| v.0))
-        .collect();
-    if values.is_empty() { 0.0 } else { values.iter().sum::<f64>() / values.len() as f64 }
+    let mean_of = |same_friction: bool| {
+        let values: Vec<f64> = all
+            .iter()
+            .filter(|q| {
+                !q.presheared
+                    && (!same_friction || q.friction == p.friction)
+                    && q.strain_amplitude == p.strain_amplitude
+                    && q.nominal_viscous_number == p.nominal_viscous_number
+            })
+            .filter_map(|q| q.steady.get("nematic_order").map(|v| v.0))
+            .collect();
+        (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
+    };
+    mean_of(true).or_else(|| mean_of(false)).unwrap_or(0.0)
 }
 
 /// [`Extent`] of `p`: "more than half of the way" means the value (the fitted plateau A∞, or
@@ -308,6 +319,9 @@ pub struct FigureReport {
     pub fits: Vec<String>,
 }
 
+/// The largest β [`fit_power_law`] tries.
+const POWER_LAW_MAX_BETA: f64 = 10.01;
+
 /// κ⁻¹/κ⁻¹_ref = a x^−β + 1 by weighted least squares over β (a in closed form for each β);
 /// the error of β from Δχ² = 1, scaled by √(χ²/dof) when that exceeds 1. None with < 3 points.
 pub fn fit_power_law(x: &[f64], y: &[f64], e: &[f64]) -> Option<(f64, f64, f64)> {
@@ -327,8 +341,10 @@ pub fn fit_power_law(x: &[f64], y: &[f64], e: &[f64]) -> Option<(f64, f64, f64)>
         (c, a)
     };
     // χ² on a grid of β (once per β), its minimum, and the Δχ² interval around it.
-    let grid: Vec<(f64, (f64, f64))> =
-        (0..=2000).map(|k| 0.01 + k as f64 * 0.005).map(|b| (b, chi2(b))).collect();
+    let grid: Vec<(f64, (f64, f64))> = (0..=2000)
+        .map(|k| 0.01 + k as f64 * (POWER_LAW_MAX_BETA - 0.01) / 2000.0)
+        .map(|b| (b, chi2(b)))
+        .collect();
     let &(best, (c_min, a)) = grid.iter().min_by(|p, q| p.1.0.total_cmp(&q.1.0))?;
     let dof = (x.len() - 2).max(1) as f64;
     let scale = (c_min / dof).max(1.0);
@@ -577,7 +593,19 @@ pub fn draw(
                     let _ = writeln!(csv, "{fig},,\"{series}\",{},{},{}", x[k], y[k], e[k]);
                 }
                 report.points += x.len();
-                if let Some((a, beta, err)) = fit_power_law(&x, &y, &e) {
+                let fit = fit_power_law(&x, &y, &e);
+                if let Some((a, beta, _)) = fit
+                    && (a <= 0.0 || beta >= POWER_LAW_MAX_BETA - 0.01)
+                {
+                    // A growing κ⁻¹ needs a > 0; β at the end of its range is no minimum.
+                    report.fits.push(format!(
+                        "J' = {j}: the points do not follow a x^−β + 1 (a = {a:.3}, β = {beta:.2}): \
+                         no fit drawn"
+                    ));
+                }
+                if let Some((a, beta, err)) =
+                    fit.filter(|&(a, beta, _)| a > 0.0 && beta < POWER_LAW_MAX_BETA - 0.01)
+                {
                     let what = if friction_axis { "μp" } else { "γ0" };
                     report.fits.push(format!(
                         "J' = {j}: κ⁻¹/κ⁻¹(ref) = {a:.3} {what}^−β + 1, β = {beta:.2} ± {err:.2} ({} points)",
@@ -796,5 +824,12 @@ mod tests {
         let random = point(false, 0.85, 0.85, None);
         let with_random = vec![arrested.clone(), random];
         assert!(matches!(relaxation_extent(&arrested, &with_random), Extent::Complete(..)));
+        // A random preparation at another μp of the same γ0 and J' stands in for one at this μp.
+        let mut other = point(false, 0.85, 0.85, None);
+        other.friction = 0.0;
+        assert_eq!(non_directional_s2(&arrested, &[arrested.clone(), other.clone()]), 0.85);
+        let mut own = point(false, 0.5, 0.5, None);
+        own.friction = 0.4;
+        assert_eq!(non_directional_s2(&arrested, &[other, own]), 0.5, "the same μp first");
     }
 }
