@@ -1,0 +1,125 @@
+//! The `evolution` figure (Fig. 1 and the SI evolutions): θ, S2, φ, Z per cycle against the
+//! accumulated strain, one column per friction kind, with the resolved fits.
+
+use super::{FigurePoint, FigureReport};
+use crate::headless::summary::per_cycle_means;
+use crate::io::plot::{PALETTE, Panel, Series};
+use crate::io::table::read_csv;
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+
+/// Per-cycle values of `key` of a finished point against the accumulated strain: φ, Z and S2
+/// from `cycles.csv`, θ as the per-cycle mean of `timeseries.csv` (as the summary fits them).
+fn per_cycle_series(p: &FigurePoint, key: &str) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (header, rows) = read_csv(&p.dir.join("cycles.csv"))?;
+    let column = |h: &[String], rows: &[Vec<f64>], name: &str| -> Result<Vec<f64>> {
+        let k = h
+            .iter()
+            .position(|c| c == name)
+            .with_context(|| format!("{}: no column {name}", p.dir.display()))?;
+        Ok(rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
+    };
+    let x = column(&header, &rows, "accumulated_strain")?;
+    let y = if key == "mean_angle_deg" {
+        let (h, ts) = read_csv(&p.dir.join("timeseries.csv"))?;
+        per_cycle_means(&column(&h, &ts, key)?, p.samples_per_cycle)
+    } else {
+        column(&header, &rows, key)?
+    };
+    let n = x.len().min(y.len());
+    Ok((x[..n].to_vec(), y[..n].to_vec()))
+}
+
+/// The eight (or four) panels of `evolution` from `points`; rows to `csv`, counts to `report`.
+pub(super) fn panels(
+    points: &[FigurePoint],
+    fig: &str,
+    csv: &mut String,
+    report: &mut FigureReport,
+) -> Result<Vec<Panel>> {
+    let mut panels = Vec::new();
+    let quantities = [
+        ("mean_angle_deg", "θ_e·ŷ (°)"),
+        ("nematic_order", "S2"),
+        ("packing_fraction", "φ"),
+        ("contact_number", "Z"),
+    ];
+    // A column only for the frictions the sweeps have.
+    let columns: Vec<(&str, bool)> = [("frictional", true), ("frictionless, μp = 0", false)]
+        .into_iter()
+        .filter(|(_, frictional)| points.iter().any(|p| (p.friction > 0.0) == *frictional))
+        .collect();
+    for (key, label) in quantities {
+        for &(tag, frictional) in &columns {
+            let mut panel = Panel {
+                title: format!("{label}, {tag}"),
+                x_label: "γ_acc".into(),
+                y_label: label.into(),
+                legend_upper_right: true,
+                ..Default::default()
+            };
+            let mine: Vec<&FigurePoint> =
+                points.iter().filter(|p| (p.friction > 0.0) == frictional).collect();
+            // One colour per (μp, γ0, J'); seeds share it and only the first is labelled.
+            let group = |p: &FigurePoint| {
+                (
+                    p.friction.to_bits(),
+                    p.strain_amplitude.to_bits(),
+                    p.nominal_viscous_number.to_bits(),
+                )
+            };
+            let mut groups: Vec<_> = mine.iter().map(|p| group(p)).collect();
+            groups.sort();
+            groups.dedup();
+            let mut labelled = std::collections::BTreeSet::new();
+            let mut fit_labelled = false;
+            for p in &mine {
+                let (x, y) = per_cycle_series(p, key)?;
+                let ci = groups.iter().position(|g| *g == group(p)).unwrap_or(0);
+                let prep = if p.presheared { "pre-sheared" } else { "random" };
+                let series = format!(
+                    "μp = {}, γ0 = {}, J' = {} ({prep})",
+                    p.friction, p.strain_amplitude, p.nominal_viscous_number
+                );
+                for (a, b) in x.iter().zip(&y) {
+                    let _ = writeln!(csv, "{fig},\"{}\",\"{series}\",{a},{b},", panel.title);
+                }
+                report.points += x.len();
+                if let Some(&[a0, a_inf, kappa_inv, x0]) = p.fits.get(key) {
+                    let x1 = x.last().copied().unwrap_or(x0);
+                    let xs: Vec<f64> =
+                        (0..=100).map(|m| x0 + (x1 - x0) * m as f64 / 100.0).collect();
+                    let ys = xs
+                        .iter()
+                        .map(|g| a_inf + (a0 - a_inf) * (-(g - x0) / kappa_inv).exp())
+                        .collect();
+                    panel.series.push(Series {
+                        label: if fit_labelled { String::new() } else { "exponential fit".into() },
+                        x: xs,
+                        y: ys,
+                        colour: (0, 0, 0),
+                        ..Default::default()
+                    });
+                    fit_labelled = true;
+                }
+                let label =
+                    if labelled.insert((group(p), p.presheared)) { series } else { String::new() };
+                // Drawn under the fits: insert before them.
+                panel.series.insert(
+                    0,
+                    Series {
+                        label,
+                        x,
+                        y,
+                        colour: PALETTE[ci % PALETTE.len()],
+                        markers: true,
+                        open: p.presheared,
+                        ..Default::default()
+                    },
+                );
+            }
+            panels.push(panel);
+        }
+    }
+    Ok(panels)
+}
