@@ -5,6 +5,7 @@ use super::{FigurePoint, FigureReport};
 use crate::headless::summary::per_cycle_means;
 use crate::io::plot::{PALETTE, Panel, Series};
 use crate::io::table::read_csv;
+use crate::measure::relaxation::{Relaxation, Verdict};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 
@@ -86,13 +87,20 @@ pub(super) fn panels(
                 }
                 report.points += x.len();
                 if let Some(&[a0, a_inf, kappa_inv, x0]) = p.fits.get(key) {
-                    let x1 = x.last().copied().unwrap_or(x0);
-                    let xs: Vec<f64> =
-                        (0..=100).map(|m| x0 + (x1 - x0) * m as f64 / 100.0).collect();
-                    let ys = xs
-                        .iter()
-                        .map(|g| a_inf + (a0 - a_inf) * (-(g - x0) / kappa_inv).exp())
-                        .collect();
+                    // The summary's fit as a Relaxation, so that the curve is its own formula.
+                    let fit = Relaxation {
+                        resolved: true,
+                        kappa_inv,
+                        kappa_inv_stderr: f64::NAN,
+                        a0,
+                        a_inf,
+                        a0_stderr: f64::NAN,
+                        a_inf_stderr: f64::NAN,
+                        points: x.len(),
+                        strain_range: [x0, x.last().copied().unwrap_or(x0)],
+                        verdict: Verdict::Resolved,
+                    };
+                    let (xs, ys) = fit.curve(100).into_iter().map(|[a, b]| (a, b)).unzip();
                     panel.series.push(Series {
                         label: if fit_labelled { String::new() } else { "exponential fit".into() },
                         x: xs,

@@ -139,13 +139,7 @@ pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
                 .then(|| (number(fitted.get("kappa_inv")), number(fitted.get("kappa_inv_stderr"))));
             let s2_plateau = resolved.then(|| number(fitted.get("a_inf")));
             let cycles = read_csv(&pdir.join("cycles.csv")).ok();
-            let s2_start = cycles
-                .as_ref()
-                .and_then(|(h, rows)| {
-                    let k = h.iter().position(|c| c == "nematic_order")?;
-                    rows.first()?.get(k).copied()
-                })
-                .unwrap_or(f64::NAN);
+            let s2_start = first_row(cycles.as_ref(), "nematic_order");
             out.push(FigurePoint {
                 friction: preset.particles.friction,
                 strain_amplitude: preset.drive.strain_amplitude,
@@ -165,18 +159,20 @@ pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
     Ok(out)
 }
 
+/// Column `name` of the first row of a table read by [`read_csv`] (NaN if absent).
+fn first_row(table: Option<&(Vec<String>, Vec<Vec<f64>>)>, name: &str) -> f64 {
+    table
+        .and_then(|(h, rows)| rows.first()?.get(h.iter().position(|c| c == name)?).copied())
+        .unwrap_or(f64::NAN)
+}
+
 /// The resolved relaxations of a summary, by quantity: (A0, A∞, κ⁻¹, the fit's first strain;
 /// summaries before `strain_range` was written start at the first cycle).
 fn resolved_fits(
     summary: &Value,
     cycles: Option<&(Vec<String>, Vec<Vec<f64>>)>,
 ) -> BTreeMap<String, [f64; 4]> {
-    let first_cycle = cycles
-        .and_then(|(h, rows)| {
-            let k = h.iter().position(|c| c == "accumulated_strain")?;
-            rows.first()?.get(k).copied()
-        })
-        .unwrap_or(f64::NAN);
+    let first_cycle = first_row(cycles, "accumulated_strain");
     let mut out = BTreeMap::new();
     if let Some(Value::Object(m)) = summary.get("relaxation") {
         for (key, r) in m {
