@@ -147,6 +147,69 @@ fn a_local_sweep_runs_every_point_once_and_tabulates_them() {
         .map(|l| l.rsplit(',').nth(1).unwrap().parse().unwrap())
         .collect();
     assert!(drawn.contains(&first), "the first cycle's S2 {first} is drawn: {drawn:?}");
+    // The SI asymmetry figure: every run's per-period forward/backward difference, read back
+    // from its halfcycles.csv, in one panel per friction.
+    let asym = base.join("fig/asymmetry.png");
+    ok(&["figure", "asymmetry", "--from", dir.to_str().unwrap(), "--out", asym.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(asym.with_extension("csv")).unwrap();
+    let halves = std::fs::read_to_string(point.join("halfcycles.csv")).unwrap();
+    let header: Vec<&str> = halves.lines().next().unwrap().split(',').collect();
+    let k = header.iter().position(|h| *h == "asymmetry").unwrap();
+    let expected: Vec<f64> =
+        halves.lines().skip(1).map(|l| l.split(',').nth(k).unwrap().parse().unwrap()).collect();
+    assert!(!expected.is_empty(), "the run has a completed period");
+    let drawn: Vec<f64> = csv
+        .lines()
+        .filter(|l| l.contains("μp = 0.4, γ0 = 0.1") && l.contains("frictional\""))
+        .map(|l| l.rsplit(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    for v in &expected {
+        assert!(drawn.contains(v), "asymmetry {v} of {} is drawn: {drawn:?}", point.display());
+    }
+    // Fig. 4: τ/P over whole periods and γ̇/γ̇0 (the tiny sweep has random runs only, so those
+    // are drawn, and said to be); τ is the run's symmetric reading of its two stresses.
+    let fb = base.join("fig/forward-backward.png");
+    let out = ok(&[
+        "figure",
+        "forward-backward",
+        "--from",
+        dir.to_str().unwrap(),
+        "--out",
+        fb.to_str().unwrap(),
+    ]);
+    assert!(fb.exists(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(fb.with_extension("csv")).unwrap();
+    let rates: Vec<f64> = csv
+        .lines()
+        .filter(|l| l.contains("γ̇/γ̇0, frictional\""))
+        .map(|l| l.rsplit(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(!rates.is_empty() && rates.iter().all(|r| r.abs() <= 1.0 + 1e-12), "{rates:?}");
+    assert!(rates.iter().any(|r| *r > 0.9) && rates.iter().any(|r| *r < -0.9), "a whole period");
+    let ts = std::fs::read_to_string(point.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = ts.lines().next().unwrap().split(',').collect();
+    let (ixy, iyx) = (
+        header.iter().position(|h| *h == "sigma_xy").unwrap(),
+        header.iter().position(|h| *h == "sigma_yx").unwrap(),
+    );
+    let taus: Vec<f64> = ts
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let c: Vec<f64> = l.split(',').map(|v| v.parse().unwrap_or(f64::NAN)).collect();
+            -0.5 * (c[ixy] + c[iyx])
+        })
+        .collect();
+    let drawn_tau: Vec<f64> = csv
+        .lines()
+        .filter(|l| l.contains("τ/P, frictional\"") && l.contains("μp = 0.4"))
+        .map(|l| l.rsplit(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert!(!drawn_tau.is_empty());
+    assert!(
+        drawn_tau.iter().all(|t| taus.iter().any(|v| v == t)),
+        "every τ drawn is a sample's −(σ_xy + σ_yx)/2 of the first seed's run"
+    );
     // A point that is not finished is missing from the figure, not invented.
     std::fs::remove_file(dir.join("points/friction=0.4_seed=2/summary.json")).unwrap();
     let plotted = figure();

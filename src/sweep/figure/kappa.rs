@@ -254,6 +254,7 @@ mod tests {
             dir: PathBuf::new(),
             samples_per_cycle: 60,
             fits: BTreeMap::new(),
+            shear_stress: Default::default(),
         }
     }
 

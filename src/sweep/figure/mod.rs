@@ -24,8 +24,14 @@
 //! - `evolution`: θ_{e·ŷ}, S2, φ and Z per cycle against the accumulated strain (Fig. 1 and the
 //!   SI evolutions), frictional runs left, frictionless right (one column if the sweeps have
 //!   one kind), with the fitted relaxations (black) where resolved.
+//! - `forward-backward`: τ/P and γ̇/γ̇0 of pre-sheared runs over a few periods after φ has
+//!   relaxed (Fig. 4); `asymmetry`: the per-period forward/backward difference of the mean |τ|
+//!   against γ_acc, pre-sheared and random (SI) — [`forward_backward`].
+//! - `protocol`: φ, S2, Z and |μ*| against J' of the frictionless runs at γ0 ≤ 0.1, pre-sheared
+//!   and random side by side, with the steady-shear laws (SI "Protocol").
 
 mod evolution;
+mod forward_backward;
 mod kappa;
 
 use super::{Manifest, PointState};
@@ -59,6 +65,12 @@ pub enum FigureName {
     KappaAmplitude,
     /// θ, S2, φ, Z against the accumulated strain (Fig. 1).
     Evolution,
+    /// τ/P and γ̇/γ̇0 over a few periods of pre-sheared runs (Fig. 4).
+    ForwardBackward,
+    /// The forward/backward asymmetry of the mean |τ| per period against γ_acc (SI).
+    Asymmetry,
+    /// φ, S2, Z, |μ*| of frictionless pre-sheared and random runs at low γ0 against J' (SI).
+    Protocol,
 }
 
 /// One finished point as a figure sees it.
@@ -88,6 +100,8 @@ pub struct FigurePoint {
     pub samples_per_cycle: usize,
     /// The resolved relaxation fits by quantity: (A0, A∞, κ⁻¹, first strain of the fit).
     pub fits: BTreeMap<String, [f64; 4]>,
+    /// The run's reading of the shear stress τ from σ_xy and σ_yx.
+    pub shear_stress: crate::measure::instant::ShearStress,
 }
 
 fn number(v: Option<&Value>) -> f64 {
@@ -152,6 +166,7 @@ pub fn load(dirs: &[PathBuf]) -> Result<Vec<FigurePoint>> {
                 run_strain: number(summary.pointer("/run/accumulated_strain")),
                 samples_per_cycle: preset.measure.samples_per_cycle as usize,
                 fits: resolved_fits(&summary, cycles.as_ref()),
+                shear_stress: preset.measure.shear_stress,
                 dir: pdir,
             });
         }
@@ -297,6 +312,63 @@ fn amplitude_series(
     }
 }
 
+/// The `protocol` figure's frictionless points have γ0 at most this ("low oscillatory
+/// strains").
+pub const PROTOCOL_MAX_AMPLITUDE: f64 = 0.1;
+
+/// Summary key, axis label and steady-shear law (fit key, whether it is c − a J^{1/n}) of the
+/// quantities drawn against J'.
+type JPrimeQuantity = (&'static str, &'static str, Option<(&'static str, bool)>);
+
+fn j_prime_quantity(name: FigureName) -> JPrimeQuantity {
+    match name {
+        FigureName::Phi => ("packing_fraction", "φ", Some(("phi", true))),
+        FigureName::Contacts => ("contact_number", "Z", Some(("Z", true))),
+        FigureName::NematicOrder => ("nematic_order", "S2", None),
+        _ => ("stress_ratio", "|μ*|", Some(("mu_sym", false))),
+    }
+}
+
+/// One panel of a quantity against the measured J' for the points `mine` (all of friction
+/// `mu`), one series per (γ0, preparation), with this model's steady-shear law in grey.
+fn j_prime_panel(
+    mine: &[&FigurePoint],
+    (key, label, law): JPrimeQuantity,
+    mu: f64,
+    fig: &str,
+    fits: Option<&Value>,
+    csv: &mut String,
+    report: &mut FigureReport,
+) -> Panel {
+    let mut panel =
+        Panel { x_label: "J'".into(), y_label: label.into(), log_x: true, ..Default::default() };
+    // Seeds of the same point are averaged: x the mean measured J', y the mean, its error
+    // from the runs' errors (or their spread if larger).
+    let average_seeds = |group: &[&FigurePoint]| {
+        average_groups(group.iter().filter_map(|p| {
+            let (j, &(v, e)) = (p.steady.get("viscous_number")?, p.steady.get(key)?);
+            Some((p.nominal_viscous_number.to_bits(), (j.0, v, e)))
+        }))
+    };
+    let prefix = format!("{fig},{mu}");
+    amplitude_series(&mut panel, mine, average_seeds, &prefix, csv, report);
+    if let (Some(fits), Some((law_key, minus))) = (fits, law) {
+        let key = format!("{law_key}, μp = {}", if mu > 0.0 { "0.4" } else { "0" });
+        if let Some(law) = steady_law(fits, &key) {
+            let xs = steady_j_range();
+            let ys = xs.iter().map(|&j| law_at(law, minus, j)).collect();
+            panel.series.push(Series {
+                label: "steady shear (this model's fit)".into(),
+                x: xs,
+                y: ys,
+                colour: (150, 150, 150),
+                ..Default::default()
+            });
+        }
+    }
+    panel
+}
+
 /// Draw figure `name` from the sweeps in `dirs` into `out` (PNG; SVG and CSV beside it).
 pub fn draw(
     name: FigureName,
@@ -329,48 +401,36 @@ pub fn draw(
         | FigureName::Contacts
         | FigureName::NematicOrder
         | FigureName::ComplexFriction => {
-            let (key, label, law) = match name {
-                FigureName::Phi => ("packing_fraction", "φ", Some(("phi", true))),
-                FigureName::Contacts => ("contact_number", "Z", Some(("Z", true))),
-                FigureName::NematicOrder => ("nematic_order", "S2", None),
-                _ => ("stress_ratio", "|μ*|", Some(("mu_sym", false))),
-            };
+            let quantity = j_prime_quantity(name);
             for (tag, mu) in [("(a) frictional, μp = 0.4", 0.4), ("(b) frictionless, μp = 0", 0.0)]
             {
-                let mut panel = Panel {
-                    title: tag.to_string(),
-                    x_label: "J'".into(),
-                    y_label: label.into(),
-                    log_x: true,
-                    legend_upper_right: name != FigureName::ComplexFriction,
-                    ..Default::default()
-                };
                 let mine: Vec<&FigurePoint> =
                     points.iter().filter(|p| (p.friction - mu).abs() < 1e-9).collect();
-                // Seeds of the same point are averaged: x the mean measured J', y the mean,
-                // its error from the runs' errors (or their spread if larger).
-                let average_seeds = |group: &[&FigurePoint]| {
-                    average_groups(group.iter().filter_map(|p| {
-                        let (j, &(v, e)) = (p.steady.get("viscous_number")?, p.steady.get(key)?);
-                        Some((p.nominal_viscous_number.to_bits(), (j.0, v, e)))
-                    }))
-                };
-                let prefix = format!("{fig},{mu}");
-                amplitude_series(&mut panel, &mine, average_seeds, &prefix, &mut csv, &mut report);
-                if let (Some(fits), Some((law_key, minus))) = (&fits, law) {
-                    let key = format!("{law_key}, μp = {}", if mu > 0.0 { "0.4" } else { "0" });
-                    if let Some(law) = steady_law(fits, &key) {
-                        let xs = steady_j_range();
-                        let ys = xs.iter().map(|&j| law_at(law, minus, j)).collect();
-                        panel.series.push(Series {
-                            label: "steady shear (this model's fit)".into(),
-                            x: xs,
-                            y: ys,
-                            colour: (150, 150, 150),
-                            ..Default::default()
-                        });
-                    }
-                }
+                let mut panel =
+                    j_prime_panel(&mine, quantity, mu, &fig, fits.as_ref(), &mut csv, &mut report);
+                panel.title = tag.to_string();
+                panel.legend_upper_right = name != FigureName::ComplexFriction;
+                panels.push(panel);
+            }
+        }
+        FigureName::Protocol => {
+            // The frictionless preparations at low γ0 side by side (SI "Protocol").
+            let mine: Vec<&FigurePoint> = points
+                .iter()
+                .filter(|p| p.friction == 0.0 && p.strain_amplitude <= PROTOCOL_MAX_AMPLITUDE)
+                .collect();
+            for (letter, q) in [
+                ("(a)", FigureName::Phi),
+                ("(b)", FigureName::NematicOrder),
+                ("(c)", FigureName::Contacts),
+                ("(d)", FigureName::ComplexFriction),
+            ] {
+                let quantity = j_prime_quantity(q);
+                let mut panel =
+                    j_prime_panel(&mine, quantity, 0.0, &fig, fits.as_ref(), &mut csv, &mut report);
+                panel.title =
+                    format!("{letter} {}, frictionless, γ0 ≤ {PROTOCOL_MAX_AMPLITUDE}", quantity.1);
+                panel.legend_upper_right = q != FigureName::ComplexFriction;
                 panels.push(panel);
             }
         }
@@ -428,6 +488,17 @@ pub fn draw(
         }
         FigureName::Evolution => {
             panels.extend(evolution::panels(&points, &fig, &mut csv, &mut report)?);
+        }
+        FigureName::ForwardBackward => {
+            panels.extend(forward_backward::stress_panels(&points, &fig, &mut csv, &mut report)?);
+        }
+        FigureName::Asymmetry => {
+            panels.extend(forward_backward::asymmetry_panels(
+                &points,
+                &fig,
+                &mut csv,
+                &mut report,
+            )?);
         }
     }
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
