@@ -14,6 +14,16 @@
 //! binary built for the baseline x86-64 would run SSE2 pairs even on an AVX2 machine, while
 //! lanewise arrays inside a function compiled with `#[target_feature(enable = "avx2")]`
 //! (selected at run time, [`avx2`]) get the full width without a special build.
+//!
+//! Why the geometry is not written with `glam`'s `DVec2`/`DMat2` (the redesign issue's suggested
+//! crate): its types hold f64 only, while the contact formulas here are one source for f64 and
+//! [`F4`]; writing them with `DVec2` would need a second copy of the solver for the lanes — the
+//! drift between two copies that this design exists to prevent — or a vector type generic over
+//! [`Lane`], which `glam` does not offer. Outside the kernel the 2D algebra is a handful of
+//! component pairs (periodic images, wall rows, the stress sum, whose summation order fixes
+//! the bits of every output file), where a new vector type would add a dependency without
+//! making a formula shorter. The kernel instead names its quantities as docs/MODEL.md does
+//! (Q = uᵀMu, P = u⊥ᵀMu, h = √Q, f = h_i + h_j − u·r) and keeps each formula on one line.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 

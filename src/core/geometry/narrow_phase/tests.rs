@@ -1,0 +1,145 @@
+//! Unit tests of the narrow phase: the disc limit, the common normal against a brute-force
+//! minimum translation distance, separated pairs, and the batched warm kernel against the
+//! scalar path bit for bit.
+
+use super::*;
+use std::f64::consts::PI;
+
+fn brute_force_mtd(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64) -> f64 {
+    // min over unit n of h_i(n) + h_j(n) − n·r, on a fine grid then golden-section refined.
+    let f = |phi: f64| {
+        let (s, c) = phi.sin_cos();
+        ei.support(c, s) + ej.support(c, s) - (c * rx + s * ry)
+    };
+    let m = 20000;
+    let mut best = (f64::MAX, 0.0);
+    for k in 0..m {
+        let phi = k as f64 * 2.0 * PI / m as f64;
+        let v = f(phi);
+        if v < best.0 {
+            best = (v, phi);
+        }
+    }
+    let (mut a, mut b) = (best.1 - 2.0 * PI / m as f64, best.1 + 2.0 * PI / m as f64);
+    for _ in 0..100 {
+        let m1 = a + (b - a) * 0.381966;
+        let m2 = a + (b - a) * 0.618034;
+        if f(m1) < f(m2) {
+            b = m2;
+        } else {
+            a = m1;
+        }
+    }
+    f(0.5 * (a + b))
+}
+
+#[test]
+fn disc_limit_of_the_ellipse_solver() {
+    let ei = Ellipse::new(0.0, 0.0, 0.5, 0.5, 0.3);
+    let ej = Ellipse::new(0.9, 0.2, 0.45, 0.45, 1.1);
+    let (rx, ry) = (0.9, 0.2);
+    let (_, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+    let g = g.expect("overlap");
+    let exact = 0.95 - (rx * rx + ry * ry).sqrt();
+    assert!((g.overlap - exact).abs() < 1e-12, "{} {}", g.overlap, exact);
+    let d = contact_discs(0.5, 0.45, rx, ry).unwrap();
+    assert!((d.overlap - exact).abs() < 1e-15);
+    assert!((g.nx - d.nx).abs() < 1e-9 && (g.ny - d.ny).abs() < 1e-9);
+}
+
+#[test]
+fn common_normal_matches_brute_force_mtd() {
+    let ei = Ellipse::new(0.0, 0.0, 1.2, 0.4, 0.35);
+    for (k, theta_j) in [0.0, 0.7, 1.5, 2.9].into_iter().enumerate() {
+        let ej = Ellipse::new(0.0, 0.0, 0.9, 0.3, theta_j);
+        let dir = 0.3 + k as f64;
+        let (dx, dy) = (dir.cos(), dir.sin());
+        // Find the touching distance along dir by bisection on the PW test, then overlap a bit.
+        let (mut lo, mut hi) = (0.0, 3.0);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            let pw = perram_wertheim(&ei, &ej, mid * dx, mid * dy, 0.5);
+            if pw.overlap { lo = mid } else { hi = mid }
+        }
+        let dist = lo - 1e-3;
+        let (rx, ry) = (dist * dx, dist * dy);
+        let (_, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+        let g = g.expect("overlap");
+        let bf = brute_force_mtd(&ei, &ej, rx, ry);
+        assert!((g.overlap - bf).abs() < 1e-9 * bf.max(1e-6) + 1e-13, "{} {}", g.overlap, bf);
+    }
+}
+
+#[test]
+fn separated_pairs_are_not_contacts() {
+    let ei = Ellipse::new(0.0, 0.0, 1.0, 0.3, 0.0);
+    let ej = Ellipse::new(0.0, 0.0, 1.0, 0.3, 0.0);
+    // Side by side, 0.61 apart: gap 0.01.
+    assert!(contact_ellipses(&ei, &ej, 0.0, 0.61, PairWarmStart::COLD).1.is_none());
+    // Tip to tip, gap 0.01.
+    assert!(contact_ellipses(&ei, &ej, 2.01, 0.0, PairWarmStart::COLD).1.is_none());
+    let g = contact_ellipses(&ei, &ej, 1.99, 0.0, PairWarmStart::COLD).1.unwrap();
+    assert!((g.overlap - 0.01).abs() < 1e-12);
+    assert!((g.nx + 1.0).abs() < 1e-12 && g.ny.abs() < 1e-12);
+    assert!((g.cx - 0.995).abs() < 1e-12);
+}
+
+#[test]
+fn batched_warm_contacts_match_the_scalar_path_bit_for_bit() {
+    use crate::core::rng::Rng;
+    let mut rng = Rng::new(11);
+    let (mut inputs, mut cases) = (Vec::new(), Vec::new());
+    let mut lanes = WarmLanesIn::default();
+    while cases.len() < 4 * 64 {
+        // A random overlapping pair, solved cold, then moved slightly: the warm start of a
+        // persisting contact one step later.
+        let ei =
+            Ellipse::new(0.0, 0.0, rng.range(0.5, 1.5), rng.range(0.2, 0.5), rng.range(-3.0, 3.0));
+        let (a, b) = (rng.range(0.5, 1.5), rng.range(0.2, 0.5));
+        let dir = rng.range(-3.0, 3.0);
+        let dist = rng.range(0.5, 1.5);
+        let (rx, ry) = (dist * dir.cos(), dist * dir.sin());
+        let tj = rng.range(-3.0, 3.0);
+        let ej = Ellipse::new(rx, ry, a, b, tj);
+        let (warm, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+        if g.is_none() {
+            continue;
+        }
+        let nudge = rng.range(-1e-6, 1e-6);
+        let ej = Ellipse::new(rx + nudge, ry, a, b, tj + nudge);
+        let l = cases.len() % LANES;
+        lanes.set(l, &ei, &ej, rx + nudge, ry, warm.normal());
+        cases.push((ei, ej, rx + nudge, ry, warm));
+        if l == LANES - 1 {
+            inputs.push(lanes);
+        }
+    }
+    let mut out = vec![WarmLanesOut::default(); inputs.len()];
+    warm_normals_x4(&inputs, &mut out);
+    let mut builds = vec![out.clone()];
+    #[cfg(target_arch = "x86_64")]
+    if crate::core::lanes::avx2() {
+        let mut avx = vec![WarmLanesOut::default(); inputs.len()];
+        // SAFETY: avx2() checked that this processor runs AVX2.
+        #[allow(unsafe_code)]
+        unsafe {
+            warm_normals_x4_avx2(&inputs, &mut avx)
+        };
+        builds.push(avx);
+    }
+    for build in &builds {
+        let mut converged = 0;
+        for (q, (ei, ej, rx, ry, warm)) in cases.iter().enumerate() {
+            let Some(lane) = build[q / LANES].lane(q % LANES) else { continue };
+            converged += 1;
+            let scalar = contact_ellipses(ei, ej, *rx, *ry, *warm);
+            let bits = |r: &(PairWarmStart, Option<ContactGeometry>)| {
+                let g = r.1.map(|g| [g.overlap, g.nx, g.ny, g.cx, g.cy].map(f64::to_bits));
+                (r.0.to_words().map(f64::to_bits), g)
+            };
+            assert_eq!(bits(&lane), bits(&scalar), "case {q}");
+        }
+        // Nearly every persisting contact is done in one batched evaluation.
+        assert!(converged > cases.len() * 9 / 10, "{converged} of {}", cases.len());
+    }
+}
