@@ -1,18 +1,26 @@
 #!/bin/bash
-# Usage: OUT=dir ARREST=path docs/validation/run_preshear.sh; the table of prepared states is
-# the first row of each run's timeseries.csv (docs/MODEL-NOTES.md, "The pre-shear").
-mkdir -p "${OUT:-out/preshear}"
-# Pre-shear convergence: N = 100, target k_n/P = 3e4, pre-shear at J = 0.1.
+# The pre-shear (docs/MODEL-NOTES.md, "The pre-shear"): how long the steady-orientation rule
+# shears, and whether the pre-shear's stiffness changes the prepared state. N = 300, seed 1,
+# J = 0.1, target k_n/P = 3×10³; pre-shear at 10³ (the default, then a ramp to the target) or
+# at the target itself, until S2 and θ stop drifting; and the first plan's fixed strain 5 at
+# 10³ for comparison. The prepared state is the first row of each run's timeseries.csv, the
+# strain taken is in summary.json's preparation stages.
+# Usage: OUT=dir ARREST=path JOBS=1 docs/validation/run_preshear.sh
+out=${OUT:-out/preshear}
+mkdir -p "$out"
 B=${ARREST:-target/release/arrest}
 for mu in 0.0 0.4; do
-  for v in "1e3:5" "1e3:15" "3e3:5"; do
+  for v in "1e3:steady" "3e3:steady" "1e3:5"; do
     set -- $(echo $v | tr ':' ' '); k=$1; g=$2
-    d=${OUT:-out/preshear}/mu${mu}_k${k}_g${g}
+    d=$out/mu${mu}_k${k}_${g}
     [ -f $d/summary.json ] && continue
     rm -rf $d
-    /usr/bin/time -f "%e s" $B run fig1-frictionless-presheared --set particles.count=100 --set particles.friction=$mu \
-      --set preparation.preshear_stiffness=$k --set preparation.presheared_strain=$g \
+    extra=""
+    [ "$g" != "steady" ] && extra="--set preparation.presheared_strain=$g"
+    /usr/bin/time -f "%e s" $B run fig1-frictional-presheared --set particles.count=300 \
+      --set particles.friction=$mu --set contact.stiffness=3e3 \
+      --set preparation.preshear_stiffness=$k $extra \
       --set run.strain=0.01 --set measure.steady_after=0 --out $d --threads 1 --quiet --no-cache > $d.log 2>&1
-    echo "$mu $k $g rc=$? $(tail -1 $d.log)" >> "${OUT:-out/preshear}/results.txt"
+    echo "$mu $k $g rc=$? $(tail -1 $d.log)" >> "$out/results.txt"
   done
 done

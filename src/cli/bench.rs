@@ -165,7 +165,7 @@ fn packing(args: &BenchArgs, n: usize, alpha: f64, mu: f64) -> Result<System> {
         &params,
         &spec,
         PRESHEAR_VISCOUS_NUMBER,
-        PRESHEAR_STRAIN,
+        preparation::PreshearStop::Strain(PRESHEAR_STRAIN),
         &opts,
         &mut |_| true,
     )?;

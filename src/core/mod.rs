@@ -19,6 +19,7 @@
 //! - [`pipeline`]: the Heun/Euler step and the scratch buffers it owns.
 //! - [`guards`]: step guards, pass reports, [`StepFailure`].
 //! - [`evaluated`]: [`Evaluated`], the read-only view measurements take.
+//! - [`orientation`]: S2 and θ of a set of directions (measure and the pre-shear use it).
 //! - [`preparation`]: random and pre-sheared packings.
 //! - [`parallel`]: deterministic chunked parallelism.
 //! - [`lanes`]: four-lane f64 arithmetic for the batched contact kernel.
@@ -34,6 +35,7 @@ pub mod hash;
 pub mod lanes;
 mod model;
 pub mod motion;
+pub mod orientation;
 pub mod parallel;
 pub mod params;
 pub mod pipeline;

@@ -57,7 +57,7 @@ pub fn prepare(
             &target,
             &packing,
             preset.preparation.presheared_viscous_number,
-            preset.preparation.presheared_strain,
+            preset.preshear_stop(),
             &opts,
             progress,
         )?,

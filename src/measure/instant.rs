@@ -10,6 +10,7 @@
 //!   force on i from j and r = r_i − r_j; compression positive, σ_yy ≈ P at steady state.
 
 use crate::core::geometry::broad_phase::Group;
+use crate::core::orientation::orientation_order;
 use crate::core::{Evaluated, System};
 use std::f64::consts::PI;
 
@@ -254,23 +255,7 @@ pub fn contact_number(system: Evaluated<'_>, inside: &[usize]) -> (f64, f64) {
 
 /// S2 = |⟨e^{2iθ}⟩| and θ_{e·ŷ} (degrees) over the window particles.
 pub fn orientation(system: &System, inside: &[usize]) -> (f64, f64) {
-    if inside.is_empty() {
-        return (0.0, 0.0);
-    }
-    let (mut c2, mut s2, mut angle) = (0.0, 0.0, 0.0);
-    for &i in inside {
-        // e = (cos θ, sin θ); e^{2iθ} = (c² − s², 2cs).
-        let (mut ex, mut ey) = system.direction(i);
-        c2 += ex * ex - ey * ey;
-        s2 += 2.0 * ex * ey;
-        if ey < 0.0 || (ey == 0.0 && ex < 0.0) {
-            ex = -ex;
-            ey = -ey;
-        }
-        angle += ex.atan2(ey);
-    }
-    let n = inside.len() as f64;
-    (((c2 / n).powi(2) + (s2 / n).powi(2)).sqrt(), (angle / n).to_degrees())
+    orientation_order(inside.iter().map(|&i| system.direction(i)))
 }
 
 /// Stress tensor over contacts whose contact point lies in the window.

@@ -9,7 +9,9 @@
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
 //! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
-//!                presheared_strain, path, compression_stiffness, preshear_stiffness,
+//!                presheared_window, presheared_max_strain (the pre-shear runs until S2 and θ
+//!                stop drifting over the last window), presheared_strain (a fixed strain
+//!                instead, the first plan's rule), path, compression_stiffness, preshear_stiffness,
 //!                compression_max_time, stage_max_time, settle_max_time (caps, in t0)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
@@ -28,7 +30,7 @@
 //! together, so a key and its allowed range are read in one place.)
 
 use crate::core::params::{DragLaw, MAX_ASPECT_RATIO};
-use crate::core::preparation::{PackingSpec, ScheduleOptions};
+use crate::core::preparation::{PackingSpec, PreshearStop, ScheduleOptions};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -155,8 +157,13 @@ pub struct PreparationSection {
     pub kind: PreparationKind,
     /// J of the pre-shear.
     pub presheared_viscous_number: f64,
-    /// Accumulated strain of the pre-shear.
-    pub presheared_strain: f64,
+    /// A fixed accumulated strain of the pre-shear; unset (the default), the pre-shear runs
+    /// until S2 and θ stop drifting (docs/MODEL.md: "until steady state").
+    pub presheared_strain: Option<f64>,
+    /// Strain window of the pre-shear's no-drift test on S2 and θ (also its least strain).
+    pub presheared_window: f64,
+    /// Cap of the pre-shear's strain when it runs until steady.
+    pub presheared_max_strain: f64,
     /// State file for kind = "load".
     pub path: Option<PathBuf>,
     /// k_n/P of the dilute compression stage.
@@ -177,7 +184,9 @@ impl Default for PreparationSection {
         PreparationSection {
             kind: PreparationKind::Random,
             presheared_viscous_number: 0.1,
-            presheared_strain: 5.0,
+            presheared_strain: None,
+            presheared_window: 10.0,
+            presheared_max_strain: 100.0,
             path: None,
             compression_stiffness: o.compression_stiffness,
             preshear_stiffness: o.preshear_stiffness,
@@ -447,12 +456,18 @@ impl Preset {
                     q.presheared_viscous_number,
                     "J > 0",
                 )?;
-                require(
-                    q.presheared_strain > 0.0,
-                    "preparation.presheared_strain",
-                    q.presheared_strain,
-                    "> 0",
-                )?;
+                if let Some(g) = q.presheared_strain {
+                    require(g > 0.0 && g.is_finite(), "preparation.presheared_strain", g, "> 0")?;
+                } else {
+                    let w = q.presheared_window;
+                    require(w > 0.0 && w.is_finite(), "preparation.presheared_window", w, "> 0")?;
+                    require(
+                        q.presheared_max_strain >= w && q.presheared_max_strain.is_finite(),
+                        "preparation.presheared_max_strain",
+                        q.presheared_max_strain,
+                        "≥ preparation.presheared_window",
+                    )?;
+                }
             }
             PreparationKind::Load => {
                 if q.path.is_none() {
@@ -584,6 +599,18 @@ impl Preset {
             aspect_ratio: self.particles.aspect_ratio,
             polydispersity: self.particles.polydispersity,
             seed: self.seed,
+        }
+    }
+
+    /// How the pre-shear ends.
+    pub fn preshear_stop(&self) -> PreshearStop {
+        let q = &self.preparation;
+        match q.presheared_strain {
+            Some(g) => PreshearStop::Strain(g),
+            None => PreshearStop::Steady {
+                window: q.presheared_window,
+                max_strain: q.presheared_max_strain,
+            },
         }
     }
 

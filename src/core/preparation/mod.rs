@@ -9,70 +9,26 @@
 //! The record of what ran (each stage's settings, steps and whether it settled) is returned with
 //! the system and stored in state files.
 
+mod layout;
+
+pub use layout::{
+    INITIAL_PACKING_FRACTION, PackingSpec, SQUARE_PACKING_FRACTION, random_layout, replicate_x,
+    wall_row,
+};
+
 use super::drive::Drive;
 use super::error::CoreError;
-use super::geometry::Ellipse;
-use super::geometry::narrow_phase::perram_wertheim;
+use super::orientation::{
+    OrientationDrift, STEADY_BLOCKS, STEADY_SAMPLES_PER_BLOCK, orientation_order,
+};
 use super::params::ModelParams;
-use super::rng::Rng;
-use super::state::{Particle, WallRow, WallsSpec};
 use super::system::System;
-use super::units::mean_major_semi_axis;
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 
-/// Packing fraction of the random start (docs/MODEL.md: φ ≈ 0.3).
-pub const INITIAL_PACKING_FRACTION: f64 = 0.3;
-/// Target packing fraction used to size L_x so that the settled packing is roughly square.
-pub const SQUARE_PACKING_FRACTION: f64 = 0.8;
 /// Settling criterion: relative change of the wall gap (hence of φ) per t0.
 pub const SETTLED_GAP_RATE: f64 = 1e-8;
 /// Settling criterion: max |u| t0/d̄ over mobile particles.
 pub const SETTLED_VELOCITY: f64 = 1e-6;
-/// Random sequential placement gives up after this many attempts per particle.
-const PLACEMENT_ATTEMPTS: usize = 100_000;
-
-/// What particles to make.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct PackingSpec {
-    /// Number of mobile particles N.
-    pub count: usize,
-    /// Aspect ratio α.
-    pub aspect_ratio: f64,
-    /// Polydispersity p: a uniform in [(1−p)ā, (1+p)ā].
-    pub polydispersity: f64,
-    /// Seed of the random placement.
-    pub seed: u64,
-}
-
-impl PackingSpec {
-    /// Reject impossible specs.
-    pub fn validate(&self) -> Result<(), CoreError> {
-        if self.count < 1 {
-            return Err(CoreError::Parameter {
-                field: "count",
-                value: self.count as f64,
-                allowed: "N ≥ 1",
-            });
-        }
-        if !(self.polydispersity >= 0.0 && self.polydispersity < 1.0) {
-            return Err(CoreError::Parameter {
-                field: "polydispersity",
-                value: self.polydispersity,
-                allowed: "0 ≤ p < 1",
-            });
-        }
-        if !(self.aspect_ratio >= 1.0 && self.aspect_ratio <= super::params::MAX_ASPECT_RATIO) {
-            return Err(CoreError::Parameter {
-                field: "aspect_ratio",
-                value: self.aspect_ratio,
-                allowed: "1 ≤ α ≤ 10",
-            });
-        }
-        Ok(())
-    }
-}
-
 /// When a schedule stage ends.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "until", rename_all = "snake_case")]
@@ -91,6 +47,65 @@ pub enum StopRule {
         /// Accumulated strain.
         strain: f64,
     },
+    /// When the orientation has stopped drifting — over the last `window` of strain, the means
+    /// of S2 and of θ_{e·ŷ} (all mobile particles) in its first and second halves agree within
+    /// twice their combined standard error (from [`STEADY_BLOCKS`] block means:
+    /// [`OrientationDrift`]) — or after
+    /// `max_strain`. The stage runs at least `window`.
+    SteadyOrientation {
+        /// Strain over which the halves are compared (and the least strain of the stage).
+        window: f64,
+        /// Cap, in accumulated strain.
+        max_strain: f64,
+    },
+}
+
+/// How a pre-shear ends.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PreshearStop {
+    /// After a fixed accumulated strain (the first plan's rule: strain 5).
+    Strain(f64),
+    /// When S2 and θ stop drifting ([`StopRule::SteadyOrientation`]).
+    Steady {
+        /// Window of the no-drift test.
+        window: f64,
+        /// Cap.
+        max_strain: f64,
+    },
+}
+
+impl PreshearStop {
+    /// Reject non-positive or non-finite strains.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let bad = |field, value| CoreError::Parameter { field, value, allowed: "> 0" };
+        match *self {
+            PreshearStop::Strain(g) if !(g > 0.0 && g.is_finite()) => {
+                Err(bad("presheared_strain", g))
+            }
+            PreshearStop::Steady { window, .. } if !(window > 0.0 && window.is_finite()) => {
+                Err(bad("presheared_window", window))
+            }
+            PreshearStop::Steady { window, max_strain }
+                if max_strain.is_nan() || max_strain < window =>
+            {
+                Err(CoreError::Parameter {
+                    field: "presheared_max_strain",
+                    value: max_strain,
+                    allowed: "≥ presheared_window",
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn rule(&self) -> StopRule {
+        match *self {
+            PreshearStop::Strain(strain) => StopRule::Strain { strain },
+            PreshearStop::Steady { window, max_strain } => {
+                StopRule::SteadyOrientation { window, max_strain }
+            }
+        }
+    }
 }
 
 /// One stage of a preparation schedule.
@@ -119,8 +134,12 @@ pub struct StageRecord {
     pub steps: u64,
     /// Simulated time.
     pub time: f64,
-    /// Whether the settling criterion was met (for `Settled` stages).
+    /// Whether the settling criterion (for `Settled` stages) or the no-drift test (for
+    /// `SteadyOrientation` stages) was met.
     pub settled: bool,
+    /// Accumulated strain of the stage (0 for stages without shear).
+    #[serde(default)]
+    pub strain: f64,
     /// |ẏ_w| t0/h at the end (t0 of the target stiffness).
     pub gap_rate: f64,
     /// max |u| t0/d̄ at the end (t0 of the target stiffness).
@@ -195,141 +214,6 @@ impl Default for ScheduleOptions {
     }
 }
 
-/// Draw a major semi-axis from the size distribution.
-fn draw_major(rng: &mut Rng, spec: &PackingSpec) -> f64 {
-    let a_mean = mean_major_semi_axis(spec.aspect_ratio);
-    rng.range((1.0 - spec.polydispersity) * a_mean, (1.0 + spec.polydispersity) * a_mean)
-}
-
-/// A rigid wall row tiling [0, lx) without gaps: particles drawn from the size distribution
-/// with random angles, placed so that their chords along the wall line cover it (the spacing is
-/// shrunk uniformly to fit, so neighbouring chords overlap slightly).
-pub fn wall_row(rng: &mut Rng, spec: &PackingSpec, lx: f64) -> WallRow {
-    let mut row = WallRow::default();
-    let mut chords = Vec::new();
-    let mut total = 0.0;
-    while total < lx {
-        let a = draw_major(rng, spec);
-        let b = a / spec.aspect_ratio;
-        let theta = rng.range(0.0, PI);
-        let (s, c) = theta.sin_cos();
-        // Half-chord of the ellipse along the horizontal line through its centre.
-        let half = 1.0 / ((c / a).powi(2) + (s / b).powi(2)).sqrt();
-        chords.push(half);
-        row.a.push(a);
-        row.b.push(b);
-        row.theta.push(theta);
-        total += 2.0 * half;
-    }
-    let scale = lx / total;
-    let mut start = 0.0;
-    for half in chords {
-        row.x.push(((start + half) * scale).min(lx.next_down()));
-        start += 2.0 * half;
-    }
-    row
-}
-
-/// A random non-overlapping start at packing fraction φ0 between two walls, with L_x sized for a
-/// roughly square settled packing (and long enough for unique periodic images).
-pub fn random_layout(
-    spec: &PackingSpec,
-    phi0: f64,
-    skin: f64,
-) -> Result<(f64, Vec<Particle>, WallsSpec), CoreError> {
-    spec.validate()?;
-    let mut rng = Rng::new(spec.seed);
-    let n = spec.count;
-    let mut sizes = Vec::with_capacity(n);
-    for _ in 0..n {
-        let a = draw_major(&mut rng, spec);
-        sizes.push((a, a / spec.aspect_ratio));
-    }
-    let area: f64 = sizes.iter().map(|(a, b)| PI * a * b).sum();
-    let a_max = (1.0 + spec.polydispersity) * mean_major_semi_axis(spec.aspect_ratio);
-    let lx_min = 2.0 * (2.0 * a_max + skin) * (1.0 + 1e-9);
-    let lx = (area / SQUARE_PACKING_FRACTION).sqrt().max(lx_min);
-    let margin = 2.0 * a_max;
-    let height = area / (phi0 * lx);
-    let gap = height + 2.0 * margin;
-    let bottom = wall_row(&mut rng, spec, lx);
-    let top = wall_row(&mut rng, spec, lx);
-    // Obstacles: wall particles (top ones at y = gap), then placed particles.
-    let mut placed: Vec<Ellipse> = Vec::with_capacity(n + bottom.len() + top.len());
-    for (row, y) in [(&bottom, 0.0), (&top, gap)] {
-        for k in 0..row.len() {
-            placed.push(Ellipse::new(row.x[k], y, row.a[k], row.b[k], row.theta[k]));
-        }
-    }
-    // A coarse grid over centres for the overlap checks.
-    let cell = 2.0 * a_max;
-    let ncx = ((lx / cell).floor() as usize).max(1);
-    let ncy = ((gap / cell).floor() as usize + 2).max(1);
-    let mut grid: Vec<Vec<usize>> = vec![Vec::new(); ncx * ncy];
-    let cell_of = |x: f64, y: f64| {
-        let cx = ((x / lx * ncx as f64) as usize).min(ncx - 1);
-        let cy = ((y / cell).max(0.0) as usize).min(ncy - 1);
-        (cx, cy)
-    };
-    for (k, e) in placed.iter().enumerate() {
-        let (cx, cy) = cell_of(e.x, e.y);
-        grid[cy * ncx + cx].push(k);
-    }
-    let mut particles = Vec::with_capacity(n);
-    for &(a, b) in &sizes {
-        let mut ok = false;
-        for _ in 0..PLACEMENT_ATTEMPTS {
-            let x = rng.range(0.0, lx);
-            let y = rng.range(margin, margin + height);
-            let theta = rng.range(0.0, PI);
-            let e = Ellipse::new(x, y, a, b, theta);
-            let (cx, cy) = cell_of(x, y);
-            let mut overlaps = false;
-            'search: for dy in -1i64..=1 {
-                let gy = cy as i64 + dy;
-                if gy < 0 || gy >= ncy as i64 {
-                    continue;
-                }
-                for dx in -1i64..=1 {
-                    let gx = (cx as i64 + dx).rem_euclid(ncx as i64) as usize;
-                    for &k in &grid[gy as usize * ncx + gx] {
-                        let o = &placed[k];
-                        let mut rx = o.x - x;
-                        rx -= lx * (rx / lx).round();
-                        let ry = o.y - y;
-                        let reach = a + o.a;
-                        if rx * rx + ry * ry >= reach * reach {
-                            continue;
-                        }
-                        if perram_wertheim(&e, o, rx, ry, 0.5).overlap {
-                            overlaps = true;
-                            break 'search;
-                        }
-                    }
-                }
-            }
-            if !overlaps {
-                let k = placed.len();
-                placed.push(e);
-                grid[cy * ncx + cx].push(k);
-                particles.push(Particle { x, y, theta, a, b });
-                ok = true;
-                break;
-            }
-        }
-        if !ok {
-            return Err(CoreError::Setup(format!(
-                "could not place particle {} of {n} without overlaps at φ = {phi0}",
-                particles.len() + 1
-            )));
-        }
-    }
-    // Index particles by height: the packing is sheared along x, so neighbours stay close in
-    // index for the whole run, which keeps each thread's pairs and particles in its own cache.
-    particles.sort_by(|p, q| p.y.total_cmp(&q.y).then(p.x.total_cmp(&q.x)));
-    Ok((lx, particles, WallsSpec { bottom, top, gap }))
-}
-
 /// The default schedule to compress a dilute start to the target stiffness and settle it.
 pub fn compression_schedule(target: &ModelParams, opts: &ScheduleOptions) -> Vec<ScheduleStage> {
     let mut stages = Vec::new();
@@ -380,11 +264,11 @@ fn ramp(from: f64, target: &ModelParams, opts: &ScheduleOptions) -> Vec<Schedule
 }
 
 /// The default pre-shear schedule that follows a random preparation: steady shear at
-/// `viscous_number` for `strain`, then stop, ramp to the target stiffness and settle.
+/// `viscous_number` until `stop`, then stop the shear, ramp to the target stiffness and settle.
 pub fn preshear_schedule(
     target: &ModelParams,
     viscous_number: f64,
-    strain: f64,
+    stop: PreshearStop,
     opts: &ScheduleOptions,
 ) -> Vec<ScheduleStage> {
     let k = opts.preshear_stiffness.min(target.stiffness);
@@ -394,7 +278,7 @@ pub fn preshear_schedule(
         dt_over_t0: target.dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::Steady { viscous_number },
-        stop: StopRule::Strain { strain },
+        stop: stop.rule(),
     }];
     stages.push(ScheduleStage {
         label: format!("stop shear, settle at k_n/P = {k:.3e}"),
@@ -456,14 +340,28 @@ pub fn run_schedule(
         let start_strain = system.accumulated_strain();
         let start_steps = system.steps();
         let mut settled = false;
+        let mut orientation = OrientationDrift::default();
+        let mut next_sample = 0.0;
         loop {
             let elapsed = system.time() - start_time;
+            let strain_done = system.accumulated_strain() - start_strain;
             let fraction = match stage.stop {
                 StopRule::Settled { max_time_t0, .. } => elapsed / (max_time_t0 * t0),
-                StopRule::Strain { strain } => {
-                    (system.accumulated_strain() - start_strain) / strain
-                }
+                StopRule::Strain { strain } => strain_done / strain,
+                StopRule::SteadyOrientation { max_strain, .. } => strain_done / max_strain,
             };
+            if let StopRule::SteadyOrientation { window, .. } = stage.stop
+                && strain_done >= next_sample
+            {
+                let n = system.n_mobile();
+                let (s2, theta) = orientation_order((0..n).map(|i| system.direction(i)));
+                orientation.add(s2, theta);
+                next_sample += window / (STEADY_BLOCKS * STEADY_SAMPLES_PER_BLOCK) as f64;
+                if orientation.steady() {
+                    settled = true;
+                    break;
+                }
+            }
             let steps = system.steps() - start_steps;
             if steps.is_multiple_of(SETTLE_CHECK_EVERY) {
                 let mut settling = None;
@@ -501,6 +399,7 @@ pub fn run_schedule(
             steps: system.steps() - start_steps,
             time: system.time() - start_time,
             settled,
+            strain: system.accumulated_strain() - start_strain,
             gap_rate,
             max_velocity,
         });
@@ -534,71 +433,24 @@ pub fn prepare_random(
     ))
 }
 
-/// A pre-sheared packing: a random packing sheared steadily at `viscous_number` for `strain`,
-/// then stopped and settled at the target parameters.
+/// A pre-sheared packing: a random packing sheared steadily at `viscous_number` until `stop`
+/// (docs/MODEL.md: "until steady state"), then stopped and settled at the target parameters.
 pub fn prepare_presheared(
     target: &ModelParams,
     packing: &PackingSpec,
     viscous_number: f64,
-    strain: f64,
+    stop: PreshearStop,
     opts: &ScheduleOptions,
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<(System, PreparationRecord), CoreError> {
-    if !(strain > 0.0 && strain.is_finite()) {
-        return Err(CoreError::Parameter {
-            field: "presheared_strain",
-            value: strain,
-            allowed: "> 0",
-        });
-    }
+    stop.validate()?;
     Drive::Steady { viscous_number }.validate()?;
     let (mut system, mut record) = prepare_random(target, packing, opts, progress)?;
-    let stages = preshear_schedule(target, viscous_number, strain, opts);
+    let stages = preshear_schedule(target, viscous_number, stop, opts);
     let more = run_schedule(&mut system, target, &stages, progress)?;
     record.stages.extend(more);
     record.kind = "presheared".into();
     system.set_drive(Drive::None)?;
     system.reset_clock();
     Ok((system, record))
-}
-
-/// A packing made of `copies` side-by-side copies of `system` along the periodic x direction
-/// (positions x + k L_x, walls likewise), with a fresh contact history and the clock at zero.
-/// Used to make large benchmark packings from a prepared small one.
-pub fn replicate_x(system: &System, copies: usize) -> Result<System, CoreError> {
-    if copies == 0 {
-        return Err(CoreError::Setup("cannot replicate zero copies".into()));
-    }
-    let lx = system.lx();
-    let pos = system.positions();
-    let (a, b) = (system.major_semi_axes(), system.minor_semi_axes());
-    let mut particles = Vec::with_capacity(system.n_mobile() * copies);
-    let mut bottom = WallRow::default();
-    let mut top = WallRow::default();
-    for k in 0..copies {
-        let shift = k as f64 * lx;
-        for i in 0..system.n_mobile() {
-            let p = pos[i];
-            particles.push(Particle {
-                x: p.x.rem_euclid(lx) + shift,
-                y: p.y,
-                theta: p.theta,
-                a: a[i],
-                b: b[i],
-            });
-        }
-        for (range, row) in
-            [(system.bottom_wall_range(), &mut bottom), (system.top_wall_range(), &mut top)]
-        {
-            for i in range {
-                row.x.push(pos[i].x.rem_euclid(lx) + shift);
-                row.a.push(a[i]);
-                row.b.push(b[i]);
-                row.theta.push(pos[i].theta);
-            }
-        }
-    }
-    let walls = system.wall_gap().map(|gap| WallsSpec { bottom, top, gap });
-    particles.sort_by(|p, q| p.y.total_cmp(&q.y).then(p.x.total_cmp(&q.x)));
-    System::new(system.params().clone(), lx * copies as f64, &particles, walls, Drive::None)
 }
