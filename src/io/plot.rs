@@ -88,8 +88,13 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
 }
 
 /// A tick label with four significant digits and no trailing zeros (a log axis's ticks are
-/// sums like 0.1 + 0.1, which print as 0.20000000000000001 otherwise).
-fn tick_label(v: f64) -> String {
+/// sums like 0.1 + 0.1, which print as 0.20000000000000001 otherwise). A tick within 10⁻⁹ of
+/// the axis span `span` of zero is zero (a linear axis's ticks are sums of steps too, and the
+/// one at zero comes out as 5.6×10⁻¹⁷).
+fn tick_label(v: f64, span: f64) -> String {
+    if v.abs() <= 1e-9 * span {
+        return "0".into();
+    }
     if v == 0.0 || !v.is_finite() {
         return format!("{v}");
     }
@@ -103,6 +108,7 @@ fn draw_panel<DB, X, Y>(
     panel: &Panel,
     x: X,
     y: Y,
+    spans: (f64, f64),
 ) -> Result<()>
 where
     DB: DrawingBackend,
@@ -123,8 +129,8 @@ where
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
-        .x_label_formatter(&|v| tick_label(*v))
-        .y_label_formatter(&|v| tick_label(*v))
+        .x_label_formatter(&|v| tick_label(*v, spans.0))
+        .y_label_formatter(&|v| tick_label(*v, spans.1))
         .label_style(("sans-serif", 14))
         .axis_desc_style(("sans-serif", 16))
         .light_line_style(RGBColor(235, 235, 235))
@@ -228,12 +234,14 @@ fn draw<DB: DrawingBackend>(
         let xr = range(panel.series.iter().flat_map(|s| s.x.iter().cloned()), panel.log_x);
         let yr = range(panel.series.iter().flat_map(|s| s.y.iter().cloned()), panel.log_y);
         let lin = |r: (f64, f64)| -> RangedCoordf64 { (r.0..r.1).into() };
+        let spans = ((xr.1 - xr.0).abs(), (yr.1 - yr.0).abs());
         match (panel.log_x, panel.log_y) {
-            (false, false) => draw_panel(area, panel, lin(xr), lin(yr))?,
-            (true, false) => draw_panel(area, panel, (xr.0..xr.1).log_scale(), lin(yr))?,
-            (false, true) => draw_panel(area, panel, lin(xr), (yr.0..yr.1).log_scale())?,
+            (false, false) => draw_panel(area, panel, lin(xr), lin(yr), spans)?,
+            (true, false) => draw_panel(area, panel, (xr.0..xr.1).log_scale(), lin(yr), spans)?,
+            (false, true) => draw_panel(area, panel, lin(xr), (yr.0..yr.1).log_scale(), spans)?,
             (true, true) => {
-                draw_panel(area, panel, (xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())?
+                let (x, y) = ((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale());
+                draw_panel(area, panel, x, y, spans)?
             }
         }
     }
@@ -284,13 +292,16 @@ mod tests {
 
     #[test]
     fn tick_labels_are_short() {
-        assert_eq!(tick_label(0.1 + 0.1), "0.2");
-        assert_eq!(tick_label(0.30000000000000004), "0.3");
-        assert_eq!(tick_label(1.0), "1");
-        assert_eq!(tick_label(0.001), "0.001");
-        assert_eq!(tick_label(2.5e-5), "0.000025");
-        assert_eq!(tick_label(1234.6), "1235");
-        assert_eq!(tick_label(-0.75), "-0.75");
-        assert_eq!(tick_label(0.0), "0");
+        assert_eq!(tick_label(0.1 + 0.1, 1.0), "0.2");
+        assert_eq!(tick_label(0.30000000000000004, 1.0), "0.3");
+        assert_eq!(tick_label(1.0, 1.0), "1");
+        assert_eq!(tick_label(0.001, 1.0), "0.001");
+        assert_eq!(tick_label(2.5e-5, 1.0), "0.000025");
+        assert_eq!(tick_label(1234.6, 1.0), "1235");
+        assert_eq!(tick_label(-0.75, 1.0), "-0.75");
+        assert_eq!(tick_label(0.0, 1.0), "0");
+        // A linear axis's tick at zero, summed from steps of 0.2 over a span of 2.
+        assert_eq!(tick_label(-5.551115123125783e-17, 2.0), "0");
+        assert_eq!(tick_label(1e-12, 1e-9), "0.000000000001");
     }
 }
