@@ -5,14 +5,18 @@
 # at the target itself, until S2 and θ stop drifting; and the first plan's fixed strain 5 at
 # 10³ for comparison. The prepared state is the first row of each run's timeseries.csv, the
 # strain taken is in summary.json's preparation stages.
-# Usage: OUT=dir ARREST=path JOBS=1 docs/validation/run_preshear.sh
+# Seeds other than 1 (SEEDS="2 3") run the two steady variants only, into *_seed<N>.
+# Usage: OUT=dir ARREST=path [SEEDS="1"] [MUS="0.0 0.4"] docs/validation/run_preshear.sh
 out=${OUT:-out/preshear}
 mkdir -p "$out"
 B=${ARREST:-target/release/arrest}
-for mu in 0.0 0.4; do
-  for v in "1e3:steady" "3e3:steady" "1e3:5"; do
+for seed in ${SEEDS:-1}; do
+for mu in ${MUS:-0.0 0.4}; do
+  variants="1e3:steady 3e3:steady 1e3:5"
+  [ "$seed" != 1 ] && variants="1e3:steady 3e3:steady"
+  for v in $variants; do
     set -- $(echo $v | tr ':' ' '); k=$1; g=$2
-    d=$out/mu${mu}_k${k}_${g}
+    d=$out/mu${mu}_k${k}_${g}$([ "$seed" != 1 ] && echo "_seed$seed")
     [ -f $d/summary.json ] && continue
     rm -rf $d
     extra=""
@@ -20,7 +24,8 @@ for mu in 0.0 0.4; do
     /usr/bin/time -f "%e s" $B run fig1-frictional-presheared --set particles.count=300 \
       --set particles.friction=$mu --set contact.stiffness=3e3 \
       --set preparation.preshear_stiffness=$k $extra \
-      --set run.strain=0.01 --set measure.steady_after=0 --out $d --threads 1 --quiet --no-cache > $d.log 2>&1
-    echo "$mu $k $g rc=$? $(tail -1 $d.log)" >> "$out/results.txt"
+      --set run.strain=0.01 --set measure.steady_after=0 --set seed=$seed --out $d --threads 1 --quiet --no-cache > $d.log 2>&1
+    echo "$seed $mu $k $g rc=$? $(tail -1 $d.log)" >> "$out/results.txt"
   done
+done
 done

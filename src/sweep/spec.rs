@@ -353,6 +353,14 @@ pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
         "paper-lite-kappa-amplitude",
         include_str!("../../presets/sweeps/paper-lite-kappa-amplitude.toml"),
     ),
+    (
+        "paper-lite-preshear-fixed",
+        include_str!("../../presets/sweeps/paper-lite-preshear-fixed.toml"),
+    ),
+    (
+        "paper-lite-preshear-steady",
+        include_str!("../../presets/sweeps/paper-lite-preshear-steady.toml"),
+    ),
     ("paper-fig2", include_str!("../../presets/sweeps/paper-fig2.toml")),
     ("paper-fig3", include_str!("../../presets/sweeps/paper-fig3.toml")),
 ];
