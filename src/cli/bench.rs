@@ -129,7 +129,12 @@ const PRESHEAR_STRAIN: f64 = 0.5;
 const REPLICATED_BASE: usize = 1000;
 
 fn bench_schedule_options() -> ScheduleOptions {
-    ScheduleOptions { settle_max_time_t0: 5e3, ..ScheduleOptions::default() }
+    // The benchmark packings stay those of the first measurements: pre-sheared at k_n/P = 10³.
+    ScheduleOptions {
+        settle_max_time_t0: 5e3,
+        preshear_stiffness: 1e3,
+        ..ScheduleOptions::default()
+    }
 }
 
 /// A dense sheared packing for (N, α, μ), from the cache or freshly prepared.

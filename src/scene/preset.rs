@@ -11,8 +11,9 @@
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
 //!                presheared_window, presheared_max_strain (the pre-shear runs until S2 and θ
 //!                stop drifting over the last window), presheared_strain (a fixed strain
-//!                instead, the first plan's rule), path, compression_stiffness, preshear_stiffness,
-//!                compression_max_time, stage_max_time, settle_max_time (caps, in t0)
+//!                instead, the first plan's rule), path, compression_stiffness,
+//!                preshear_stiffness (default: the target), compression_max_time,
+//!                stage_max_time, settle_max_time (caps, in t0)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
 //!                max_overlap (guard on δn/d; default min(0.5, 1000 P/k_n)), max_gap_ratio (guard on
@@ -168,8 +169,8 @@ pub struct PreparationSection {
     pub path: Option<PathBuf>,
     /// k_n/P of the dilute compression stage.
     pub compression_stiffness: f64,
-    /// k_n/P of the pre-shear stage.
-    pub preshear_stiffness: f64,
+    /// k_n/P of the pre-shear stage; unset (the default), the target stiffness.
+    pub preshear_stiffness: Option<f64>,
     /// Cap of the dilute compression stage, in t0 (of its stiffness).
     pub compression_max_time: f64,
     /// Cap of each intermediate (soft) stage, in t0.
@@ -189,7 +190,7 @@ impl Default for PreparationSection {
             presheared_max_strain: 100.0,
             path: None,
             compression_stiffness: o.compression_stiffness,
-            preshear_stiffness: o.preshear_stiffness,
+            preshear_stiffness: None,
             compression_max_time: o.compression_max_time_t0,
             stage_max_time: o.stage_max_time_t0,
             settle_max_time: o.settle_max_time_t0,
@@ -486,12 +487,9 @@ impl Preset {
             q.compression_stiffness,
             "> 0",
         )?;
-        require(
-            q.preshear_stiffness > 0.0,
-            "preparation.preshear_stiffness",
-            q.preshear_stiffness,
-            "> 0",
-        )?;
+        if let Some(k) = q.preshear_stiffness {
+            require(k > 0.0, "preparation.preshear_stiffness", k, "> 0")?;
+        }
         for (key, v) in [
             ("preparation.compression_max_time", q.compression_max_time),
             ("preparation.stage_max_time", q.stage_max_time),
@@ -619,7 +617,7 @@ impl Preset {
         let q = &self.preparation;
         ScheduleOptions {
             compression_stiffness: q.compression_stiffness,
-            preshear_stiffness: q.preshear_stiffness,
+            preshear_stiffness: q.preshear_stiffness.unwrap_or(f64::INFINITY),
             compression_max_time_t0: q.compression_max_time,
             stage_max_time_t0: q.stage_max_time,
             settle_max_time_t0: q.settle_max_time,

@@ -195,7 +195,9 @@ pub struct ScheduleOptions {
     /// (compaction, recompaction after a pre-shear), leaving only the fast elastic relaxation to
     /// the final stage at the target stiffness.
     pub soft_tolerance: f64,
-    /// k_n/P during the pre-shear (the target is used if it is softer).
+    /// k_n/P during the pre-shear (the target is used if it is softer; the default, infinity,
+    /// pre-shears at the target: a softer pre-shear leaves the arrested frictionless packing
+    /// denser at the target, docs/MODEL-NOTES.md, "The pre-shear").
     pub preshear_stiffness: f64,
 }
 
@@ -209,7 +211,7 @@ impl Default for ScheduleOptions {
             stage_max_time_t0: 2e4,
             settle_max_time_t0: 3e4,
             soft_tolerance: 0.1,
-            preshear_stiffness: 1e3,
+            preshear_stiffness: f64::INFINITY,
         }
     }
 }
