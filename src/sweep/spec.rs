@@ -361,6 +361,10 @@ pub const BUILTIN_SWEEPS: &[(&str, &str)] = &[
         "paper-lite-preshear-steady",
         include_str!("../../presets/sweeps/paper-lite-preshear-steady.toml"),
     ),
+    (
+        "paper-lite-preshear-steady-long",
+        include_str!("../../presets/sweeps/paper-lite-preshear-steady-long.toml"),
+    ),
     ("paper-fig2", include_str!("../../presets/sweeps/paper-fig2.toml")),
     ("paper-fig3", include_str!("../../presets/sweeps/paper-fig3.toml")),
 ];
