@@ -1,31 +1,26 @@
 //! The `evolution` figure (Fig. 1 and the SI evolutions): θ, S2, φ, Z per cycle against the
 //! accumulated strain, one column per friction kind, with the resolved fits.
 
-use super::{FigurePoint, FigureReport};
+use super::{FigurePoint, FigureReport, friction_columns, run_label, table_column};
 use crate::headless::summary::per_cycle_means;
 use crate::io::plot::{PALETTE, Panel, Series};
 use crate::io::table::read_csv;
 use crate::measure::relaxation::{Relaxation, Verdict};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt::Write as _;
 
 /// Per-cycle values of `key` of a finished point against the accumulated strain: φ, Z and S2
 /// from `cycles.csv`, θ as the per-cycle mean of `timeseries.csv` (as the summary fits them).
 fn per_cycle_series(p: &FigurePoint, key: &str) -> Result<(Vec<f64>, Vec<f64>)> {
-    let (header, rows) = read_csv(&p.dir.join("cycles.csv"))?;
-    let column = |h: &[String], rows: &[Vec<f64>], name: &str| -> Result<Vec<f64>> {
-        let k = h
-            .iter()
-            .position(|c| c == name)
-            .with_context(|| format!("{}: no column {name}", p.dir.display()))?;
-        Ok(rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
-    };
-    let x = column(&header, &rows, "accumulated_strain")?;
+    let cycles = p.dir.join("cycles.csv");
+    let (header, rows) = read_csv(&cycles)?;
+    let x = table_column(&cycles, &header, &rows, "accumulated_strain")?;
     let y = if key == "mean_angle_deg" {
-        let (h, ts) = read_csv(&p.dir.join("timeseries.csv"))?;
-        per_cycle_means(&column(&h, &ts, key)?, p.samples_per_cycle)
+        let path = p.dir.join("timeseries.csv");
+        let (h, ts) = read_csv(&path)?;
+        per_cycle_means(&table_column(&path, &h, &ts, key)?, p.samples_per_cycle)
     } else {
-        column(&header, &rows, key)?
+        table_column(&cycles, &header, &rows, key)?
     };
     let n = x.len().min(y.len());
     Ok((x[..n].to_vec(), y[..n].to_vec()))
@@ -46,10 +41,7 @@ pub(super) fn panels(
         ("contact_number", "Z"),
     ];
     // A column only for the frictions the sweeps have.
-    let columns: Vec<(&str, bool)> = [("frictional", true), ("frictionless, μp = 0", false)]
-        .into_iter()
-        .filter(|(_, frictional)| points.iter().any(|p| (p.friction > 0.0) == *frictional))
-        .collect();
+    let columns = friction_columns(points);
     for (key, label) in quantities {
         for &(tag, frictional) in &columns {
             let mut panel = Panel {
@@ -77,11 +69,7 @@ pub(super) fn panels(
             for p in &mine {
                 let (x, y) = per_cycle_series(p, key)?;
                 let ci = groups.iter().position(|g| *g == group(p)).unwrap_or(0);
-                let prep = if p.presheared { "pre-sheared" } else { "random" };
-                let series = format!(
-                    "μp = {}, γ0 = {}, J' = {} ({prep})",
-                    p.friction, p.strain_amplitude, p.nominal_viscous_number
-                );
+                let series = run_label(p);
                 for (a, b) in x.iter().zip(&y) {
                     let _ = writeln!(csv, "{fig},\"{}\",\"{series}\",{a},{b},", panel.title);
                 }

@@ -15,11 +15,11 @@
 //!
 //! Frictional runs left, frictionless right (one column if the sweeps have one kind).
 
-use super::{FigurePoint, FigureReport};
+use super::{FigurePoint, FigureReport, friction_columns, run_label, table_column};
 use crate::io::plot::{PALETTE, Panel, Series};
 use crate::io::table::read_csv;
 use crate::measure::asymmetry::forward_sign;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt::Write as _;
 
 /// Periods of τ drawn in `forward-backward`.
@@ -28,36 +28,6 @@ pub const PERIODS_SHOWN: usize = 3;
 pub const AFTER_PHI_KAPPAS: f64 = 3.0;
 /// Its start (in γ_acc) when φ's relaxation was not resolved.
 pub const DEFAULT_START: f64 = 2.0;
-
-/// The figure's columns: (title, frictional?) for the friction kinds present.
-fn columns(points: &[FigurePoint]) -> Vec<(&'static str, bool)> {
-    [("frictional", true), ("frictionless, μp = 0", false)]
-        .into_iter()
-        .filter(|(_, frictional)| points.iter().any(|p| (p.friction > 0.0) == *frictional))
-        .collect()
-}
-
-/// A column of a table by name.
-fn column(
-    path: &std::path::Path,
-    header: &[String],
-    rows: &[Vec<f64>],
-    name: &str,
-) -> Result<Vec<f64>> {
-    let k = header
-        .iter()
-        .position(|c| c == name)
-        .with_context(|| format!("{}: no column {name}", path.display()))?;
-    Ok(rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
-}
-
-fn series_label(p: &FigurePoint) -> String {
-    let prep = if p.presheared { "pre-sheared" } else { "random" };
-    format!(
-        "μp = {}, γ0 = {}, J' = {} ({prep})",
-        p.friction, p.strain_amplitude, p.nominal_viscous_number
-    )
-}
 
 /// The four (or two) panels of `forward-backward`.
 pub(super) fn stress_panels(
@@ -70,7 +40,7 @@ pub(super) fn stress_panels(
     let any_presheared = points.iter().any(|p| p.presheared);
     let presheared: Vec<FigurePoint> =
         points.iter().filter(|p| p.presheared == any_presheared).cloned().collect();
-    let cols = columns(&presheared);
+    let cols = friction_columns(&presheared);
     let mut stress_row = Vec::new();
     let mut rate_row = Vec::new();
     for &(tag, frictional) in &cols {
@@ -104,12 +74,12 @@ pub(super) fn stress_panels(
         for (ci, p) in mine.iter().enumerate() {
             let path = p.dir.join("timeseries.csv");
             let (h, rows) = read_csv(&path)?;
-            let time = column(&path, &h, &rows, "time")?;
-            let gacc = column(&path, &h, &rows, "accumulated_strain")?;
-            let rate_v = column(&path, &h, &rows, "shear_rate")?;
-            let xy = column(&path, &h, &rows, "sigma_xy")?;
-            let yx = column(&path, &h, &rows, "sigma_yx")?;
-            let theta = column(&path, &h, &rows, "mean_angle_deg")?;
+            let time = table_column(&path, &h, &rows, "time")?;
+            let gacc = table_column(&path, &h, &rows, "accumulated_strain")?;
+            let rate_v = table_column(&path, &h, &rows, "shear_rate")?;
+            let xy = table_column(&path, &h, &rows, "sigma_xy")?;
+            let yx = table_column(&path, &h, &rows, "sigma_yx")?;
+            let theta = table_column(&path, &h, &rows, "mean_angle_deg")?;
             let per = p.samples_per_cycle.max(1);
             let start_strain = p
                 .fits
@@ -138,25 +108,25 @@ pub(super) fn stress_panels(
                 tau.push(v);
                 tau_abs.push(v.abs());
                 g.push(rate_v[k] / rate0);
-                let _ = writeln!(csv, "{fig},\"τ/P, {tag}\",\"{}\",{t},{v},", series_label(p));
+                let _ = writeln!(csv, "{fig},\"τ/P, {tag}\",\"{}\",{t},{v},", run_label(p));
                 let _ = writeln!(
                     csv,
                     "{fig},\"γ̇/γ̇0, {tag}\",\"{}\",{t},{},",
-                    series_label(p),
+                    run_label(p),
                     rate_v[k] / rate0
                 );
             }
             report.points += tx.len();
             let colour = PALETTE[ci % PALETTE.len()];
             stress.series.push(Series {
-                label: format!("|τ|/P, {}", series_label(p)),
+                label: format!("|τ|/P, {}", run_label(p)),
                 x: tx.clone(),
                 y: tau_abs,
                 colour: (colour.0 / 2 + 127, colour.1 / 2 + 127, colour.2 / 2 + 127),
                 ..Default::default()
             });
             stress.series.push(Series {
-                label: format!("τ/P, {} (from γ_acc = {:.1})", series_label(p), gacc[lo]),
+                label: format!("τ/P, {} (from γ_acc = {:.1})", run_label(p), gacc[lo]),
                 x: tx.clone(),
                 y: tau,
                 colour,
@@ -189,7 +159,7 @@ pub(super) fn asymmetry_panels(
     report: &mut FigureReport,
 ) -> Result<Vec<Panel>> {
     let mut panels = Vec::new();
-    for (tag, frictional) in columns(points) {
+    for (tag, frictional) in friction_columns(points) {
         let mut panel = Panel {
             title: format!("(⟨|τ|⟩_F − ⟨|τ|⟩_B)/mean per period, {tag}"),
             x_label: "γ_acc".into(),
@@ -203,15 +173,15 @@ pub(super) fn asymmetry_panels(
         for (ci, p) in mine.iter().enumerate() {
             let path = p.dir.join("halfcycles.csv");
             let (h, rows) = read_csv(&path)?;
-            let x = column(&path, &h, &rows, "accumulated_strain")?;
-            let y = column(&path, &h, &rows, "asymmetry")?;
+            let x = table_column(&path, &h, &rows, "accumulated_strain")?;
+            let y = table_column(&path, &h, &rows, "asymmetry")?;
             for (a, b) in x.iter().zip(&y) {
-                let _ = writeln!(csv, "{fig},\"{}\",\"{}\",{a},{b},", panel.title, series_label(p));
+                let _ = writeln!(csv, "{fig},\"{}\",\"{}\",{a},{b},", panel.title, run_label(p));
             }
             report.points += x.len();
             x_max = x.iter().fold(x_max, |m, v| m.max(*v));
             panel.series.push(Series {
-                label: series_label(p),
+                label: run_label(p),
                 x,
                 y,
                 colour: PALETTE[ci % PALETTE.len()],

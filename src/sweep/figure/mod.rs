@@ -312,6 +312,38 @@ fn amplitude_series(
     }
 }
 
+/// A named column of a table read with [`read_csv`] (from `path`, for the error).
+pub(super) fn table_column(
+    path: &Path,
+    header: &[String],
+    rows: &[Vec<f64>],
+    name: &str,
+) -> Result<Vec<f64>> {
+    let k = header
+        .iter()
+        .position(|c| c == name)
+        .with_context(|| format!("{}: no column {name}", path.display()))?;
+    Ok(rows.iter().map(|r| r.get(k).copied().unwrap_or(f64::NAN)).collect())
+}
+
+/// The per-friction columns of the time-series figures, (title, frictional?), for the friction
+/// kinds present among `points`: frictional left, frictionless right.
+pub(super) fn friction_columns(points: &[FigurePoint]) -> Vec<(&'static str, bool)> {
+    [("frictional", true), ("frictionless, μp = 0", false)]
+        .into_iter()
+        .filter(|(_, frictional)| points.iter().any(|p| (p.friction > 0.0) == *frictional))
+        .collect()
+}
+
+/// The legend label of one run in the time-series figures.
+pub(super) fn run_label(p: &FigurePoint) -> String {
+    let prep = if p.presheared { "pre-sheared" } else { "random" };
+    format!(
+        "μp = {}, γ0 = {}, J' = {} ({prep})",
+        p.friction, p.strain_amplitude, p.nominal_viscous_number
+    )
+}
+
 /// The `protocol` figure's frictionless points have γ0 at most this ("low oscillatory
 /// strains").
 pub const PROTOCOL_MAX_AMPLITUDE: f64 = 0.1;
