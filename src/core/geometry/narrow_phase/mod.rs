@@ -536,14 +536,26 @@ pub fn contact_ellipses(
     let (ux0, uy0) = if warm.in_contact() {
         warm.normal()
     } else {
-        // Separating-axis test on the centre line: h_i(r̂) + h_j(r̂) ≤ |r| means apart.
+        // Separating-axis test on the centre line: h_i(r̂) + h_j(r̂) ≤ |r| means apart, i.e.
+        // s_i + s_j ≤ |r|² with s = √(rᵀ M r). The square roots are taken only where the
+        // sign of the test is too close to call without them, or for PW's cold start.
         let r2 = rx * rx + ry * ry;
-        let si = ei.quad(rx, ry).sqrt();
-        let sj = ej.quad(rx, ry).sqrt();
-        if si + sj <= r2 {
+        let qi = ei.quad(rx, ry);
+        let qj = ej.quad(rx, ry);
+        let verdict = centre_line_verdict(qi, qj, r2);
+        if verdict == Some(true) {
             return (warm, None);
         }
-        let lambda0 = if warm.lambda().is_nan() { si / (si + sj) } else { warm.lambda() };
+        let lambda0 = if verdict == Some(false) && !warm.lambda().is_nan() {
+            warm.lambda()
+        } else {
+            let si = qi.sqrt();
+            let sj = qj.sqrt();
+            if si + sj <= r2 {
+                return (warm, None);
+            }
+            if warm.lambda().is_nan() { si / (si + sj) } else { warm.lambda() }
+        };
         let pw = perram_wertheim(ei, ej, rx, ry, lambda0);
         if !pw.overlap {
             return (PairWarmStart::apart(pw.lambda), None);
@@ -576,6 +588,36 @@ pub fn contact_ellipses(
     } else {
         (PairWarmStart::COLD, None)
     }
+}
+
+/// The centre-line separating-axis test fl(√qi + √qj) ≤ r2 decided without square roots where
+/// its outcome is certain: `Some(true)` apart, `Some(false)` not apart, `None` too close to call
+/// (or non-finite), when the caller takes the roots. In exact arithmetic √qi + √qj ≤ R ⇔
+/// D = R² − qi − qj ≥ 0 and D² ≥ 4 qi qj. The margins (D beyond 10⁻⁶ R², D² against 4 qi qj
+/// beyond 10⁻⁸ relative) exceed the rounding of both forms by six orders of magnitude, so a
+/// verdict given here is the one the rooted test gives: results are bit-identical to always
+/// taking the roots (the unit test `the_root_free_centre_line_test_agrees_with_the_rooted_one`).
+#[inline(always)]
+fn centre_line_verdict(qi: f64, qj: f64, r2: f64) -> Option<bool> {
+    const D_MARGIN: f64 = 1e-6;
+    const PRODUCT_MARGIN: f64 = 1e-8;
+    let rr = r2 * r2;
+    let d = rr - qi - qj;
+    let four_q = 4.0 * qi * qj;
+    if d < -D_MARGIN * rr {
+        // qi + qj > R² already: √qi + √qj ≥ √(qi + qj) > R.
+        return Some(false);
+    }
+    if d >= D_MARGIN * rr {
+        let d2 = d * d;
+        if d2 >= four_q * (1.0 + PRODUCT_MARGIN) {
+            return Some(true);
+        }
+        if d2 <= four_q * (1.0 - PRODUCT_MARGIN) {
+            return Some(false);
+        }
+    }
+    None
 }
 
 /// Contact of two discs of radii r_i, r_j with r = r_j − r_i: δ = r_i + r_j − |r|, exact.

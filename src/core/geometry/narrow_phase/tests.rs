@@ -143,3 +143,36 @@ fn batched_warm_contacts_match_the_scalar_path_bit_for_bit() {
         assert!(converged > cases.len() * 9 / 10, "{converged} of {}", cases.len());
     }
 }
+
+/// The root-free centre-line test gives the rooted test's verdict wherever it gives one: random
+/// pairs of quadratic forms and centre distances over eight decades, and cases built within
+/// 10⁻¹⁶ to 10⁻³ (relative) of the boundary √qi + √qj = r2 on either side.
+#[test]
+fn the_root_free_centre_line_test_agrees_with_the_rooted_one() {
+    use crate::core::rng::Rng;
+    let mut rng = Rng::new(5);
+    let rooted = |qi: f64, qj: f64, r2: f64| qi.sqrt() + qj.sqrt() <= r2;
+    let (mut decided, mut total) = (0, 0);
+    for _ in 0..200_000 {
+        let scale = 10f64.powf(rng.range(-4.0, 4.0));
+        let qi = scale * rng.uniform();
+        let qj = scale * rng.uniform() * 10f64.powf(rng.range(-3.0, 0.0));
+        let boundary = qi.sqrt() + qj.sqrt();
+        let r2 = if rng.uniform() < 0.5 {
+            boundary * rng.range(0.5, 1.5)
+        } else {
+            let side = if rng.uniform() < 0.5 { -1.0 } else { 1.0 };
+            boundary * (1.0 + side * 10f64.powf(rng.range(-16.0, -3.0)))
+        };
+        total += 1;
+        if let Some(apart) = centre_line_verdict(qi, qj, r2) {
+            decided += 1;
+            assert_eq!(apart, rooted(qi, qj, r2), "qi {qi:e}, qj {qj:e}, r2 {r2:e}");
+        }
+    }
+    // Most cases are decided without roots (else the shortcut would buy nothing); the rest
+    // lie within the margins.
+    assert!(decided > total / 2, "{decided} of {total} decided");
+    assert_eq!(centre_line_verdict(f64::NAN, 1.0, 1.0), None);
+    assert_eq!(centre_line_verdict(0.0, 0.0, 0.0), Some(rooted(0.0, 0.0, 0.0)));
+}
