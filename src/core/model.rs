@@ -61,6 +61,8 @@ pub(super) struct Model {
     pub(super) pairs: PairList,
     /// Positions at the last rebuild.
     pub(super) ref_pos: Vec<(f64, f64)>,
+    /// Angles at the last rebuild (the pruned list's rotation allowance).
+    pub(super) ref_theta: Vec<f64>,
     /// Per-pair warm starts of the narrow phase.
     pub(super) warm: Vec<PairWarmStart>,
     /// Per-pair tangential springs ξ (empty when frictionless).

@@ -115,6 +115,8 @@ pub struct ParticlePass<'a> {
     pub translational_scale: &'a [f64],
     /// Positions at the last rebuild (skin criterion).
     pub ref_pos: &'a [(f64, f64)],
+    /// Angles at the last rebuild (skin criterion of the pruned ellipse list).
+    pub ref_theta: &'a [f64],
     /// Fluid shear rate γ̇ at this stage.
     pub shear_rate: f64,
     /// Middle line y_mid of the fluid profile.
@@ -203,13 +205,30 @@ impl ParticlePass<'_> {
             }
             if matches!(self.advance, Advance::Corrector | Advance::Euler) {
                 let (rx, ry) = self.ref_pos[p];
-                let d2 = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);
+                let moved = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);
+                let turned = (next.theta - self.ref_theta[p]).abs();
+                let d2 = boundary_displacement2(moved, turned, self.a[p], self.discs);
                 if d2 > report.max_displacement2 {
                     report.max_displacement2 = d2;
                 }
             }
         }
         report
+    }
+}
+
+/// The square of how far any boundary point of a particle can have moved since the last
+/// rebuild: (|Δr| + a |Δθ|)² for an ellipse (a point at distance ≤ a from the centre turns by
+/// at most a |Δθ|), |Δr|² for a disc, whose turning moves no boundary. `moved` is |Δr|², `turned`
+/// |Δθ|. The pair list stays valid while this is below (skin/2)² for every particle
+/// (docs/MODEL.md, "Broad phase").
+#[inline]
+pub fn boundary_displacement2(moved: f64, turned: f64, a: f64, disc: bool) -> f64 {
+    if disc {
+        moved
+    } else {
+        let reach = moved.sqrt() + a * turned;
+        reach * reach
     }
 }
 

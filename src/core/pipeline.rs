@@ -1,6 +1,7 @@
 //! The step pipeline: one Heun (or Euler) step of a [`System`] and the scratch buffers it owns
 //! ([`StepBuffers`]). One step:
-//! 1. rebuild the pair list if some particle moved more than half the skin ([`System::rebuild`]);
+//! 1. rebuild the pair list if some particle's boundary may have moved more than half the skin
+//!    ([`System::rebuild`]);
 //! 2. stage 0 at (S_n, t_n): the contact law over the pairs ([`contact_law`]), then the particle
 //!    pass ([`motion`]: force gather, overdamped velocities, predictor S* = S_n + δt v0), then the
 //!    walls;
@@ -23,7 +24,7 @@ use super::contact_law::{self, PairPass, SpringInput, StageBuffers};
 use super::error::CoreError;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::{CellList, PairList};
-use super::geometry::narrow_phase::PairWarmStart;
+use super::geometry::narrow_phase::{PairWarmStart, grown_apart_on_centre_line};
 use super::guards::{PassReport, StepFailure, StepFailureKind};
 use super::model::Model;
 use super::motion::{self, Advance, Mobility, ParticlePass, Scratch, body_of};
@@ -251,6 +252,7 @@ fn particle_pass(
         rotational_mobility: &m.rotational_mobility,
         translational_scale: &m.translational_scale,
         ref_pos: &m.ref_pos,
+        ref_theta: &m.ref_theta,
         shear_rate: rate,
         y_mid,
         mobility: Mobility::new(&m.derived),
@@ -381,6 +383,7 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
         let (sin, cos) = p.theta.sin_cos();
         (p.cos, p.sin) = (cos, sin);
     }
+    m.ref_theta = m.pose.iter().map(|p| p.theta).collect();
     if let Some(w) = &mut m.walls {
         w.bottom_offset -= lx * (w.bottom_offset / lx).floor();
         w.top_offset -= lx * (w.top_offset / lx).floor();
@@ -398,6 +401,21 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
     let old = std::mem::take(&mut m.pairs);
     let mut new = PairList::default();
     buf.cells.build(&x, &y, &m.a, &m.group, lx, m.params.skin, &mut new);
+    if m.params.aspect_ratio != 1.0 {
+        // Ellipses: drop the pairs whose bodies grown by half the skin are apart on the centre
+        // line (about 45 % of the bounding-circle pairs of a dense packing at α = 3): they
+        // cannot touch before some boundary point has moved half a skin, which triggers the
+        // next rebuild (`motion::boundary_displacement2`).
+        let margin = 0.5 * m.params.skin;
+        let keep: Vec<bool> = (0..new.len())
+            .map(|k| {
+                let (bi, bj) = (&buf.bodies[new.i[k] as usize], &buf.bodies[new.j[k] as usize]);
+                let (rx, ry) = (bj.x + new.shift[k] - bi.x, bj.y - bi.y);
+                !grown_apart_on_centre_line(bi, bj, rx, ry, margin)
+            })
+            .collect();
+        new.retain(m.n_total(), |k| keep[k]);
+    }
     // Carry warm starts and springs over by a merge join on (i, j).
     let frictional = m.params.friction > 0.0;
     let mut warm = vec![PairWarmStart::COLD; new.len()];

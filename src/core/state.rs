@@ -150,6 +150,8 @@ pub struct SystemState {
     pub pairs: Vec<(u32, u32, f64)>,
     /// Positions at the last rebuild.
     pub ref_pos: Vec<(f64, f64)>,
+    /// Angles at the last rebuild.
+    pub ref_theta: Vec<f64>,
     /// Per-pair warm starts.
     pub warm: Vec<PairWarmStart>,
     /// Per-pair tangential springs (empty when frictionless).

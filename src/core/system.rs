@@ -15,7 +15,7 @@ use super::geometry::Ellipse;
 use super::geometry::broad_phase::{Group, PairList, build_incidence};
 use super::guards::{Guards, PassReport};
 use super::model::Model;
-use super::motion::{Mobility, body_of};
+use super::motion::{self, Mobility, body_of};
 use super::params::{Derived, DragLaw, ModelParams};
 use super::pipeline::{self, StepBuffers, StepCounters};
 use super::state::{Dof, LiveChange, Particle, Pose, SystemState, WallState, WallsSpec};
@@ -150,6 +150,7 @@ impl System {
                 guards: Guards::default(),
                 pairs: PairList::default(),
                 ref_pos: Vec::new(),
+                ref_theta: Vec::new(),
                 warm: Vec::new(),
                 springs: Vec::new(),
             },
@@ -460,6 +461,7 @@ impl System {
             accumulated_strain: self.model.accumulated_strain,
             pairs: (0..pairs.len()).map(|k| (pairs.i[k], pairs.j[k], pairs.shift[k])).collect(),
             ref_pos: self.model.ref_pos.clone(),
+            ref_theta: self.model.ref_theta.clone(),
             warm: self.model.warm.clone(),
             springs: self.model.springs.clone(),
         }
@@ -480,6 +482,7 @@ impl System {
             && state.wall_base_x.len() == n_bottom + n_top
             && state.wall_image.len() == n_bottom + n_top
             && state.ref_pos.len() == total
+            && state.ref_theta.len() == total
             && state.warm.len() == npairs
             && state.springs.len() == if frictional { npairs } else { 0 }
             && state.walls.is_some() == (n_bottom + n_top > 0)
@@ -502,13 +505,16 @@ impl System {
         let bodies = (0..total).map(|p| body_of(&state.pose[p], state.a[p], state.b[p])).collect();
         let derived = Derived::new(&state.params);
         let law = state.params.drag_law;
+        let discs = state.params.aspect_ratio == 1.0;
         let rotational_mobility = rotational_mobilities(&derived, law, &state.a, &state.b);
         let translational_scale = translational_scales(law, &state.a);
         let top_wall_drag = top_wall_drag_factor(law, &state.a[n_mobile + n_bottom..]);
         // The displacement since the last rebuild decides the next rebuild.
         let mut d2 = 0.0_f64;
-        for (p, r) in state.pose.iter().zip(state.ref_pos.iter()) {
-            d2 = d2.max((p.x - r.0).powi(2) + (p.y - r.1).powi(2));
+        for (k, (p, r)) in state.pose.iter().zip(state.ref_pos.iter()).enumerate() {
+            let moved = (p.x - r.0).powi(2) + (p.y - r.1).powi(2);
+            let turned = (p.theta - state.ref_theta[k]).abs();
+            d2 = d2.max(motion::boundary_displacement2(moved, turned, state.a[k], discs));
         }
         Ok(System {
             model: Model {
@@ -536,6 +542,7 @@ impl System {
                 guards: Guards::default(),
                 pairs,
                 ref_pos: state.ref_pos,
+                ref_theta: state.ref_theta,
                 warm: state.warm,
                 springs: state.springs,
             },

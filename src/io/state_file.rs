@@ -33,8 +33,12 @@ use std::io::Write;
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"ARRESTST";
-/// Current format version (2: 16-byte packed warm starts; version-1 files had 25 bytes per pair).
-pub const VERSION: u32 = 2;
+/// Current format version (3: the angles at the last rebuild; 2: 16-byte packed warm starts;
+/// version-1 files had 25 bytes per pair).
+pub const VERSION: u32 = 3;
+/// The previous version, still read: it has no angles at the last rebuild (taken as the current
+/// angles, which is safe because its pair list is the unpruned one).
+const VERSION_WITHOUT_REF_THETA: u32 = 2;
 
 #[derive(Serialize, Deserialize)]
 struct Header {
@@ -99,6 +103,7 @@ pub fn encode(file: &StateFile) -> Result<Vec<u8>> {
     put_f64s(&mut out, s.wall_base_x.iter().cloned());
     put_f64s(&mut out, s.wall_image.iter().cloned());
     put_f64s(&mut out, s.ref_pos.iter().flat_map(|p| [p.0, p.1]));
+    put_f64s(&mut out, s.ref_theta.iter().cloned());
     for &(i, j, shift) in &s.pairs {
         out.extend_from_slice(&i.to_le_bytes());
         out.extend_from_slice(&j.to_le_bytes());
@@ -154,8 +159,8 @@ pub fn decode(bytes: &[u8]) -> Result<StateFile> {
     let mut r = Reader { bytes: body, at: 8 };
     let version = r.u32()?;
     ensure!(
-        version == VERSION,
-        "state file version {version} is not supported (this build reads version {VERSION})"
+        version == VERSION || version == VERSION_WITHOUT_REF_THETA,
+        "state file version {version} is not supported (this build reads versions {VERSION_WITHOUT_REF_THETA} and {VERSION})"
     );
     let hlen = r.u64()? as usize;
     let header: Header =
@@ -165,7 +170,7 @@ pub fn decode(bytes: &[u8]) -> Result<StateFile> {
     let nw = nb + nt;
     let np = header.pairs;
     let raw = r.f64s(5 * total)?;
-    let pose = raw
+    let pose: Vec<Pose> = raw
         .chunks(5)
         .map(|c| Pose { x: c[0], y: c[1], theta: c[2], cos: c[3], sin: c[4] })
         .collect();
@@ -175,6 +180,11 @@ pub fn decode(bytes: &[u8]) -> Result<StateFile> {
     let wall_image = r.f64s(nw)?;
     let raw = r.f64s(2 * total)?;
     let ref_pos = raw.chunks(2).map(|c| (c[0], c[1])).collect();
+    let ref_theta = if version == VERSION_WITHOUT_REF_THETA {
+        pose.iter().map(|p: &Pose| p.theta).collect()
+    } else {
+        r.f64s(total)?
+    };
     let mut pairs = Vec::with_capacity(np);
     for _ in 0..np {
         let i = r.u32()?;
@@ -205,6 +215,7 @@ pub fn decode(bytes: &[u8]) -> Result<StateFile> {
         accumulated_strain: header.accumulated_strain,
         pairs,
         ref_pos,
+        ref_theta,
         warm,
         springs,
     };

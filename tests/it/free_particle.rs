@@ -29,9 +29,15 @@ fn free_ellipse_follows_jeffery_orbit_and_period() {
     let mut max_err: f64 = 0.0;
     let mut prev = (0.0, 0.0);
     let mut crossing = None;
+    // θ is wrapped into [−π, π] at pair-list rebuilds (which the turn of the ellipse's tips
+    // triggers): follow the unwrapped angle.
+    let mut theta = 0.0;
+    let mut last = s.positions()[0].theta;
     while s.time() < 1.05 * period {
         s.step().unwrap();
-        let theta = s.positions()[0].theta;
+        let now = s.positions()[0].theta;
+        theta += (now - last) - TAU * ((now - last) / TAU).round();
+        last = now;
         let t = s.time();
         max_err = max_err.max((theta - jeffery_angle(alpha, rate * t)).abs());
         if crossing.is_none() && theta <= -TAU {

@@ -11,6 +11,7 @@ mod free_particle;
 mod measurements;
 mod outputs;
 mod packing;
+mod pair_list;
 mod run_command;
 mod stability;
 mod sweep;

@@ -1,6 +1,7 @@
 //! Broad phase: a cell list on bounding circles (radius a_i) builds a Verlet pair list with a
-//! skin, rebuilt only when some particle has moved more than half the skin since the last build
-//! (docs/MODEL.md, "Broad phase").
+//! skin, rebuilt only when some particle's boundary may have moved more than half the skin since
+//! the last build (docs/MODEL.md, "Broad phase"). For ellipses the step pipeline then drops the
+//! pairs that are apart on the centre line by more than the skin ([`PairList::retain`]).
 //!
 //! The domain is periodic in x with length L_x; each listed pair stores the x shift (0 or ±L_x)
 //! to add to x_j for the minimum image, valid until the next rebuild (positions are wrapped into
@@ -46,6 +47,24 @@ impl PairList {
     /// Whether there are no pairs.
     pub fn is_empty(&self) -> bool {
         self.i.is_empty()
+    }
+
+    /// Keep only the pairs k for which `keep(k)` holds (order preserved) and rebuild the
+    /// incidence of the n particles.
+    pub fn retain(&mut self, n: usize, mut keep: impl FnMut(usize) -> bool) {
+        let mut w = 0;
+        for k in 0..self.len() {
+            if keep(k) {
+                self.i[w] = self.i[k];
+                self.j[w] = self.j[k];
+                self.shift[w] = self.shift[k];
+                w += 1;
+            }
+        }
+        self.i.truncate(w);
+        self.j.truncate(w);
+        self.shift.truncate(w);
+        build_incidence(n, self);
     }
 
     /// The incidence entries of particle p.

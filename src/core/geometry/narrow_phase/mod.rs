@@ -620,6 +620,25 @@ fn centre_line_verdict(qi: f64, qj: f64, r2: f64) -> Option<bool> {
     None
 }
 
+/// Whether ellipses i and j, each grown by `margin` (their parallel bodies, whose support
+/// function is h + margin), are apart on the centre line: h_i(r̂) + h_j(r̂) + 2 margin ≤ |r|, that
+/// is s_i + s_j + 2 margin |r| ≤ |r|² with s = √(rᵀ M r). If so, the ellipses are at least
+/// 2 margin apart, and stay apart while no boundary point of either moves by `margin` (the
+/// pruned pair list of docs/MODEL.md, "Broad phase"). The margin is taken 10⁻⁹ larger so that
+/// rounding can only keep a pair, never drop one.
+pub fn grown_apart_on_centre_line(
+    ei: &Ellipse,
+    ej: &Ellipse,
+    rx: f64,
+    ry: f64,
+    margin: f64,
+) -> bool {
+    let r2 = rx * rx + ry * ry;
+    let si = ei.quad(rx, ry).sqrt();
+    let sj = ej.quad(rx, ry).sqrt();
+    si + sj + 2.0 * margin * (1.0 + 1e-9) * r2.sqrt() <= r2
+}
+
 /// Contact of two discs of radii r_i, r_j with r = r_j − r_i: δ = r_i + r_j − |r|, exact.
 #[inline]
 pub fn contact_discs(radius_i: f64, radius_j: f64, rx: f64, ry: f64) -> Option<ContactGeometry> {

@@ -1,0 +1,146 @@
+//! The pruned ellipse pair list (docs/MODEL.md, "Broad phase"): pairs whose bodies grown by half
+//! the skin are apart on the centre line are left out at a rebuild, and the next rebuild comes
+//! when some boundary point has moved half a skin, counting the turn of the ellipse's tips.
+//! Checked against brute force: after every step of a fast sheared packing, every pair that
+//! touches is in the list — including the turns (the test fails if the rebuild criterion ignores
+//! rotation, checked by editing it out).
+
+use crate::common::*;
+use arrest::core::geometry::Ellipse;
+use arrest::core::geometry::narrow_phase::{PairWarmStart, contact_ellipses};
+use arrest::core::{Drive, SystemState};
+
+/// The pairs (i < j) that touch in `s`, by brute force over all pairs, with the list's rule that
+/// particles of the same wall never pair.
+fn touching_pairs(s: &SystemState) -> Vec<(u32, u32)> {
+    let [n, nb, _] = s.counts;
+    let total = s.pose.len();
+    let group = |p: usize| {
+        if p < n {
+            0
+        } else if p < n + nb {
+            1
+        } else {
+            2
+        }
+    };
+    let body = |p: usize| {
+        let q = &s.pose[p];
+        Ellipse::with_direction(q.x, q.y, s.a[p], s.b[p], q.cos, q.sin)
+    };
+    let mut out = Vec::new();
+    for i in 0..total {
+        for j in i + 1..total {
+            if group(i) == group(j) && group(i) != 0 {
+                continue;
+            }
+            let (bi, bj) = (body(i), body(j));
+            let mut rx = bj.x - bi.x;
+            rx -= s.lx * (rx / s.lx).round();
+            let ry = bj.y - bi.y;
+            let reach = bi.a + bj.a;
+            if rx * rx + ry * ry >= reach * reach {
+                continue;
+            }
+            if contact_ellipses(&bi, &bj, rx, ry, PairWarmStart::COLD).1.is_some() {
+                out.push((i as u32, j as u32));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_pruned_pair_list_holds_every_touching_pair() {
+    let mut s = prepared_packing(80, 3.0, 0.0, 1e3, 3);
+    // A wide skin (rebuilds are rare, so particles turn a lot in between) and a fast drive.
+    let mut p = s.params().clone();
+    p.skin = 0.4;
+    s.set_params(p).unwrap();
+    s.set_drive(Drive::Oscillatory { strain_amplitude: 1.0, viscous_number: 0.3 }).unwrap();
+    let (mut checked, mut pruned_somewhere) = (0, false);
+    for step in 0..4000 {
+        s.step().unwrap();
+        if step % 4 != 0 {
+            continue;
+        }
+        let state = s.to_state();
+        let listed: std::collections::HashSet<(u32, u32)> =
+            state.pairs.iter().map(|&(i, j, _)| (i, j)).collect();
+        let touching = touching_pairs(&state);
+        for pair in &touching {
+            assert!(listed.contains(pair), "step {step}: touching pair {pair:?} not listed");
+        }
+        checked += touching.len();
+        // The list is pruned: fewer pairs than bounding circles within the skin.
+        let bounding = bounding_pairs(&state, state.params.skin);
+        pruned_somewhere |= state.pairs.len() < bounding * 9 / 10;
+    }
+    assert!(s.counters().rebuilds >= 3, "{} rebuilds: too few to test", s.counters().rebuilds);
+    assert!(checked > 10_000, "only {checked} contacts checked");
+    assert!(pruned_somewhere, "the list was never pruned");
+}
+
+/// Pairs whose bounding circles come within `skin` (the unpruned list's size).
+fn bounding_pairs(s: &SystemState, skin: f64) -> usize {
+    let [n, nb, _] = s.counts;
+    let total = s.pose.len();
+    let group = |p: usize| {
+        if p < n {
+            0
+        } else if p < n + nb {
+            1
+        } else {
+            2
+        }
+    };
+    let mut count = 0;
+    for i in 0..total {
+        for j in i + 1..total {
+            if group(i) == group(j) && group(i) != 0 {
+                continue;
+            }
+            let mut rx = s.pose[j].x - s.pose[i].x;
+            rx -= s.lx * (rx / s.lx).round();
+            let ry = s.pose[j].y - s.pose[i].y;
+            let reach = s.a[i] + s.a[j] + skin;
+            if rx * rx + ry * ry < reach * reach {
+                count += 1;
+            }
+        }
+    }
+    count
+}
+
+/// An ellipse turned in place (a torque, no force: it does not translate) by a neighbour that
+/// the list dropped: its tips sweep a·Δθ, and the rotation part of the rebuild criterion must
+/// bring the pair back before they touch.
+#[test]
+fn a_turning_ellipse_brings_a_dropped_neighbour_back_before_touching() {
+    use arrest::core::Dof;
+    let (a, alpha) = (0.9, 3.0);
+    let b = a / alpha;
+    let mut p = params(alpha, 1e3, 0.0, 0.1);
+    p.skin = 0.25;
+    let gap = 0.3; // wider than the skin: the pair is dropped, its bounding circles overlap
+    let particles =
+        [ellipse(5.0, 5.0, 0.0, a, alpha), ellipse(5.0, 5.0 + 2.0 * b + gap, 0.0, a, alpha)];
+    let mut s = free_system(p, 20.0, &particles, Drive::None);
+    assert!(s.to_state().pairs.is_empty(), "the pair should start dropped");
+    s.set_external_force(Some(vec![Dof { x: 0.0, y: 0.0, theta: 0.05 }, Dof::default()])).unwrap();
+    let mut touched = false;
+    while s.positions()[0].theta < 1.2 {
+        s.step().unwrap();
+        let state = s.to_state();
+        if !touching_pairs(&state).is_empty() {
+            touched = true;
+            assert_eq!(
+                state.pairs.len(),
+                1,
+                "θ = {}: touching but not listed",
+                s.positions()[0].theta
+            );
+        }
+    }
+    assert!(touched, "the tips never reached the neighbour");
+}
