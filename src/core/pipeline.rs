@@ -407,14 +407,11 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
         // cannot touch before some boundary point has moved half a skin, which triggers the
         // next rebuild (`motion::boundary_displacement2`).
         let margin = 0.5 * m.params.skin;
-        let keep: Vec<bool> = (0..new.len())
-            .map(|k| {
-                let (bi, bj) = (&buf.bodies[new.i[k] as usize], &buf.bodies[new.j[k] as usize]);
-                let (rx, ry) = (bj.x + new.shift[k] - bi.x, bj.y - bi.y);
-                !grown_apart_on_centre_line(bi, bj, rx, ry, margin)
-            })
-            .collect();
-        new.retain(m.n_total(), |k| keep[k]);
+        let bodies = &buf.bodies;
+        new.retain(m.n_total(), |i, j, shift| {
+            let (bi, bj) = (&bodies[i], &bodies[j]);
+            !grown_apart_on_centre_line(bi, bj, bj.x + shift - bi.x, bj.y - bi.y, margin)
+        });
     }
     // Carry warm starts and springs over by a merge join on (i, j).
     let frictional = m.params.friction > 0.0;

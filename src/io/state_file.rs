@@ -181,7 +181,7 @@ pub fn decode(bytes: &[u8]) -> Result<StateFile> {
     let raw = r.f64s(2 * total)?;
     let ref_pos = raw.chunks(2).map(|c| (c[0], c[1])).collect();
     let ref_theta = if version == VERSION_WITHOUT_REF_THETA {
-        pose.iter().map(|p: &Pose| p.theta).collect()
+        pose.iter().map(|p| p.theta).collect()
     } else {
         r.f64s(total)?
     };

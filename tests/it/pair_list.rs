@@ -1,53 +1,47 @@
 //! The pruned ellipse pair list (docs/MODEL.md, "Broad phase"): pairs whose bodies grown by half
 //! the skin are apart on the centre line are left out at a rebuild, and the next rebuild comes
 //! when some boundary point has moved half a skin, counting the turn of the ellipse's tips.
-//! Checked against brute force: after every step of a fast sheared packing, every pair that
-//! touches is in the list — including the turns (the test fails if the rebuild criterion ignores
-//! rotation, checked by editing it out).
+//! Checked against brute force: after every 4th step of a fast-sheared packing every touching
+//! pair is listed; and an ellipse turned in place beside a dropped neighbour gets it back before
+//! they touch (this second test fails with the rotation term of the rebuild criterion removed —
+//! checked; the first did not).
 
 use crate::common::*;
 use arrest::core::geometry::Ellipse;
 use arrest::core::geometry::narrow_phase::{PairWarmStart, contact_ellipses};
 use arrest::core::{Drive, SystemState};
 
-/// The pairs (i < j) that touch in `s`, by brute force over all pairs, with the list's rule that
-/// particles of the same wall never pair.
-fn touching_pairs(s: &SystemState) -> Vec<(u32, u32)> {
+/// Every pair (i < j) the list's rule allows (particles of the same wall never pair), with
+/// r = r_j − r_i through the minimum image.
+fn candidate_pairs(s: &SystemState) -> impl Iterator<Item = (usize, usize, f64, f64)> + '_ {
     let [n, nb, _] = s.counts;
     let total = s.pose.len();
-    let group = |p: usize| {
-        if p < n {
-            0
-        } else if p < n + nb {
-            1
-        } else {
-            2
+    let group = move |p: usize| (p >= n) as u8 + (p >= n + nb) as u8;
+    (0..total).flat_map(move |i| (i + 1..total).map(move |j| (i, j))).filter_map(move |(i, j)| {
+        if group(i) == group(j) && group(i) != 0 {
+            return None;
         }
-    };
+        let mut rx = s.pose[j].x - s.pose[i].x;
+        rx -= s.lx * (rx / s.lx).round();
+        Some((i, j, rx, s.pose[j].y - s.pose[i].y))
+    })
+}
+
+/// The pairs (i < j) that touch in `s`, by brute force.
+fn touching_pairs(s: &SystemState) -> Vec<(u32, u32)> {
     let body = |p: usize| {
         let q = &s.pose[p];
         Ellipse::with_direction(q.x, q.y, s.a[p], s.b[p], q.cos, q.sin)
     };
-    let mut out = Vec::new();
-    for i in 0..total {
-        for j in i + 1..total {
-            if group(i) == group(j) && group(i) != 0 {
-                continue;
-            }
+    candidate_pairs(s)
+        .filter(|&(i, j, rx, ry)| {
             let (bi, bj) = (body(i), body(j));
-            let mut rx = bj.x - bi.x;
-            rx -= s.lx * (rx / s.lx).round();
-            let ry = bj.y - bi.y;
             let reach = bi.a + bj.a;
-            if rx * rx + ry * ry >= reach * reach {
-                continue;
-            }
-            if contact_ellipses(&bi, &bj, rx, ry, PairWarmStart::COLD).1.is_some() {
-                out.push((i as u32, j as u32));
-            }
-        }
-    }
-    out
+            rx * rx + ry * ry < reach * reach
+                && contact_ellipses(&bi, &bj, rx, ry, PairWarmStart::COLD).1.is_some()
+        })
+        .map(|(i, j, _, _)| (i as u32, j as u32))
+        .collect()
 }
 
 #[test]
@@ -83,33 +77,12 @@ fn the_pruned_pair_list_holds_every_touching_pair() {
 
 /// Pairs whose bounding circles come within `skin` (the unpruned list's size).
 fn bounding_pairs(s: &SystemState, skin: f64) -> usize {
-    let [n, nb, _] = s.counts;
-    let total = s.pose.len();
-    let group = |p: usize| {
-        if p < n {
-            0
-        } else if p < n + nb {
-            1
-        } else {
-            2
-        }
-    };
-    let mut count = 0;
-    for i in 0..total {
-        for j in i + 1..total {
-            if group(i) == group(j) && group(i) != 0 {
-                continue;
-            }
-            let mut rx = s.pose[j].x - s.pose[i].x;
-            rx -= s.lx * (rx / s.lx).round();
-            let ry = s.pose[j].y - s.pose[i].y;
+    candidate_pairs(s)
+        .filter(|&(i, j, rx, ry)| {
             let reach = s.a[i] + s.a[j] + skin;
-            if rx * rx + ry * ry < reach * reach {
-                count += 1;
-            }
-        }
-    }
-    count
+            rx * rx + ry * ry < reach * reach
+        })
+        .count()
 }
 
 /// An ellipse turned in place (a torque, no force: it does not translate) by a neighbour that

@@ -49,12 +49,12 @@ impl PairList {
         self.i.is_empty()
     }
 
-    /// Keep only the pairs k for which `keep(k)` holds (order preserved) and rebuild the
-    /// incidence of the n particles.
-    pub fn retain(&mut self, n: usize, mut keep: impl FnMut(usize) -> bool) {
+    /// Keep only the pairs for which `keep(i, j, shift)` holds (order preserved) and rebuild
+    /// the incidence of the n particles.
+    pub fn retain(&mut self, n: usize, mut keep: impl FnMut(usize, usize, f64) -> bool) {
         let mut w = 0;
         for k in 0..self.len() {
-            if keep(k) {
+            if keep(self.i[k] as usize, self.j[k] as usize, self.shift[k]) {
                 self.i[w] = self.i[k];
                 self.j[w] = self.j[k];
                 self.shift[w] = self.shift[k];
