@@ -53,6 +53,8 @@ pub struct Mobility {
     pub drag: ChwangWu,
     /// 1/c_Mr.
     pub inv_c_mr: f64,
+    /// ω_f/γ̇ (−1/2: half the flow's vorticity).
+    pub rotation_per_shear_rate: f64,
 }
 
 impl Mobility {
@@ -63,6 +65,7 @@ impl Mobility {
             minor: d.mobility_minor,
             drag: d.drag,
             inv_c_mr: 1.0 / d.drag.c_mr,
+            rotation_per_shear_rate: d.fluid_rotation,
         }
     }
 
@@ -146,7 +149,7 @@ impl ParticlePass<'_> {
         let mut report = PassReport::default();
         let m = &self.mobility;
         let dm = m.major - m.minor;
-        let vorticity = -0.5 * self.shear_rate;
+        let fluid_rotation = m.rotation_per_shear_rate * self.shear_rate;
         let dt = self.dt;
         for off in 0..pose.len() {
             let p = base + off;
@@ -168,7 +171,7 @@ impl ParticlePass<'_> {
             let uy = m.minor * f.y + dm * ef * s;
             // ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)]/c_Mr.
             let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
-            let omega = coupling * vorticity + f.theta * self.rotational_mobility[p];
+            let omega = coupling * fluid_rotation + f.theta * self.rotational_mobility[p];
             let v = Dof { x: ux, y: uy, theta: omega };
             vel[off] = v;
             if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {

@@ -76,6 +76,37 @@ impl DragLaw {
     }
 }
 
+/// Which way the fluid's rotation ω_f turns (docs/MODEL-NOTES.md, "The sign of the fluid's
+/// rotation"). The paper prints u_f = (γ̇ y, 0) and ω_f = γ̇/2; the vorticity of that flow is −γ̇,
+/// so a physical fluid turns at −γ̇/2 (counter-clockwise positive).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FluidRotation {
+    /// ω_f = −γ̇/2, half the flow's vorticity (docs/MODEL.md): a free ellipse tumbles with the flow.
+    #[default]
+    Vorticity,
+    /// ω_f = +γ̇/2 taken literally as printed: the fluid torque turns particles against the flow.
+    AsPrinted,
+}
+
+impl FluidRotation {
+    /// The name used in presets.
+    pub fn name(self) -> &'static str {
+        match self {
+            FluidRotation::Vorticity => "vorticity",
+            FluidRotation::AsPrinted => "as-printed",
+        }
+    }
+
+    /// ω_f/γ̇.
+    pub fn per_shear_rate(self) -> f64 {
+        match self {
+            FluidRotation::Vorticity => -0.5,
+            FluidRotation::AsPrinted => 0.5,
+        }
+    }
+}
+
 /// The mean area-equivalent radius R̄ = d̄/2, the length unit of [`DragLaw::ChwangWu`].
 const MEAN_RADIUS: f64 = 0.5 * MEAN_DIAMETER;
 
@@ -106,6 +137,9 @@ pub struct ModelParams {
     /// How drag and torque depend on particle size.
     #[serde(default)]
     pub drag_law: DragLaw,
+    /// Which way the fluid's rotation turns.
+    #[serde(default)]
+    pub fluid_rotation: FluidRotation,
 }
 
 impl Default for ModelParams {
@@ -120,6 +154,7 @@ impl Default for ModelParams {
             skin: 0.1,
             wall_drag_scale: 1.0,
             drag_law: DragLaw::AsPrinted,
+            fluid_rotation: FluidRotation::Vorticity,
         }
     }
 }
@@ -178,6 +213,8 @@ pub struct Derived {
     pub mobility_major: f64,
     /// Mobility along the minor axis, 1/(3π η_f c_fb).
     pub mobility_minor: f64,
+    /// The fluid's rotation per unit shear rate, ω_f/γ̇.
+    pub fluid_rotation: f64,
 }
 
 impl Derived {
@@ -194,6 +231,7 @@ impl Derived {
             dt: p.dt_over_t0 * contact_time,
             mobility_major: 1.0 / (3.0 * PI * FLUID_VISCOSITY * drag.c_fa),
             mobility_minor: 1.0 / (3.0 * PI * FLUID_VISCOSITY * drag.c_fb),
+            fluid_rotation: p.fluid_rotation.per_shear_rate(),
         }
     }
 }

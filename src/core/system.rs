@@ -384,6 +384,9 @@ impl System {
         if params.drag_law != self.model.params.drag_law {
             return Err(CoreError::Setup("the drag law of a system cannot change".into()));
         }
+        if params.fluid_rotation != self.model.params.fluid_rotation {
+            return Err(CoreError::Setup("the fluid rotation of a system cannot change".into()));
+        }
         let live = LiveChange { friction: Some(params.friction), ..Default::default() };
         let skin_changed = params.skin != self.model.params.skin;
         let friction = self.model.params.friction;

@@ -5,7 +5,8 @@
 //! description = "…"
 //! seed = 1
 //! [particles]    count, aspect_ratio, polydispersity, friction
-//! [model]        drag ("as-printed" | "chwang-wu"): how drag and torque depend on particle size
+//! [model]        drag ("as-printed" | "chwang-wu"): how drag and torque depend on particle size;
+//!                fluid_rotation ("vorticity" | "as-printed"): the sign of ω_f
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
 //! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
@@ -30,7 +31,7 @@
 //! (Longer than ~600 lines because every section's fields, defaults and range checks sit
 //! together, so a key and its allowed range are read in one place.)
 
-use crate::core::params::{DragLaw, MAX_ASPECT_RATIO};
+use crate::core::params::{DragLaw, FluidRotation, MAX_ASPECT_RATIO};
 use crate::core::preparation::{PackingSpec, PreshearStop, ScheduleOptions};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
@@ -95,6 +96,8 @@ impl Default for ParticlesSection {
 pub struct ModelSection {
     /// How drag and torque depend on particle size: "as-printed" (MODEL.md) or "chwang-wu".
     pub drag: DragLaw,
+    /// Which way the fluid turns: "vorticity" (ω_f = −γ̇/2, MODEL.md) or "as-printed" (+γ̇/2).
+    pub fluid_rotation: FluidRotation,
 }
 
 impl ModelSection {
@@ -587,6 +590,7 @@ impl Preset {
             skin: self.integrator.skin,
             wall_drag_scale: 1.0,
             drag_law: self.model.drag,
+            fluid_rotation: self.model.fluid_rotation,
         }
     }
 

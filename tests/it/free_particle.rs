@@ -2,7 +2,7 @@
 //! ellipse moves with the Chwang–Wu mobilities.
 
 use crate::common::*;
-use arrest::core::params::DragLaw;
+use arrest::core::params::{DragLaw, FluidRotation};
 use arrest::core::{Dof, Drive, ModelParams};
 use std::f64::consts::{PI, TAU};
 
@@ -139,6 +139,33 @@ fn the_chwang_wu_drag_law_scales_force_by_2a_and_torque_by_2b_over_the_mean_radi
     let omega = s.evaluated().velocities()[0].theta;
     let jeffery = -(1.0 / (alpha * alpha + 1.0)) * 0.1;
     assert!((omega - jeffery).abs() < 1e-14, "{omega} {jeffery}");
+}
+
+#[test]
+fn the_as_printed_fluid_rotation_turns_a_free_ellipse_against_the_flow() {
+    // `model.fluid_rotation = "as-printed"` takes the paper's ω_f = +γ̇/2 literally: a free
+    // ellipse along the flow then turns counter-clockwise at +γ̇/(α² + 1), the mirror image of
+    // Jeffery's −γ̇/(α² + 1), and across it at +γ̇ α²/(α² + 1); the translation is unchanged.
+    let alpha = 3.0;
+    let rate = 0.1;
+    let drive = Drive::Steady { viscous_number: rate };
+    for (theta, factor) in [(0.0, 1.0), (0.5 * PI, alpha * alpha)] {
+        let mut omega = [0.0; 2];
+        let mut ux = [0.0; 2];
+        for (k, rotation) in
+            [FluidRotation::Vorticity, FluidRotation::AsPrinted].into_iter().enumerate()
+        {
+            let p = ModelParams { fluid_rotation: rotation, ..params(alpha, 1e3, 0.0, 0.1) };
+            let mut s =
+                free_system(p, 20.0, &[ellipse(5.0, 1.0, theta, 0.8, alpha)], drive.clone());
+            let v = s.evaluated().velocities()[0];
+            (omega[k], ux[k]) = (v.theta, v.x);
+        }
+        let jeffery = -factor / (alpha * alpha + 1.0) * rate;
+        assert!((omega[0] - jeffery).abs() < 1e-14, "{omega:?} {jeffery}");
+        assert!((omega[1] + jeffery).abs() < 1e-14, "{omega:?} {jeffery}");
+        assert_eq!(ux[0], ux[1]);
+    }
 }
 
 #[test]
