@@ -4,7 +4,7 @@
 //! Force balance gives the velocity directly:
 //! u = u_f(y) + (1/(3π η_f)) [(e eᵀ)/c_fa + (I − e eᵀ)/c_fb] F,
 //! ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)] / c_Mr,
-//! with the fluid u_f(y) = (γ̇ (y − y_mid), 0), ω_f = −γ̇/2, and F, τ the summed contact force and
+//! with the fluid u_f(y) = (γ̇ (y − y_mid), 0), ω_f = −γ̇/2 (`model.fluid_rotation`), and F, τ the summed contact force and
 //! torque. The major-axis direction e = (cos θ, sin θ) is kept as a unit vector next to θ and
 //! turned by the same angle increment (no trigonometry per step); it is re-derived from θ at every
 //! pair-list rebuild.
@@ -13,8 +13,9 @@ use super::contact_law::PairForce;
 use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
-use super::geometry::narrow_phase::rotate_unit;
+use super::geometry::narrow_phase::{rotate_unit, rotate_unit_x4};
 use super::guards::PassReport;
+use super::lanes::{F4, LANES};
 use super::params::Derived;
 use super::state::{Dof, Pose};
 use super::units::FLUID_VISCOSITY;
@@ -137,7 +138,10 @@ pub struct ParticlePass<'a> {
 }
 
 impl ParticlePass<'_> {
-    /// Process the chunk of mobile particles starting at `base`.
+    /// Process the chunk of mobile particles starting at `base`: [`LANES`] particles at a time
+    /// (in the AVX2 build when the processor has it), the rest and any run with external forces
+    /// one by one. Each lane performs the scalar path's operations in its order, so the results
+    /// are the same bit for bit (`lanes_and_scalar_particle_passes_agree_bit_for_bit`).
     pub fn run(
         &self,
         base: usize,
@@ -147,77 +151,250 @@ impl ParticlePass<'_> {
         bodies: &mut [Ellipse],
     ) -> PassReport {
         let mut report = PassReport::default();
+        let lanes = if self.external.is_none() && lanes_enabled() { pose.len() / LANES } else { 0 };
+        #[cfg(target_arch = "x86_64")]
+        if lanes > 0 && super::lanes::avx2() {
+            // SAFETY: `avx2()` checked that this processor runs AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.groups_avx2(base, lanes, pose, scratch, vel, bodies, &mut report)
+            };
+        } else {
+            self.groups(base, lanes, pose, scratch, vel, bodies, &mut report);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.groups(base, lanes, pose, scratch, vel, bodies, &mut report);
+        for off in lanes * LANES..pose.len() {
+            self.one(base, off, pose, scratch, vel, bodies, &mut report);
+        }
+        report
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    fn groups_avx2(
+        &self,
+        base: usize,
+        groups: usize,
+        pose: &mut [Pose],
+        scratch: &mut [Scratch],
+        vel: &mut [Dof],
+        bodies: &mut [Ellipse],
+        report: &mut PassReport,
+    ) {
+        self.groups(base, groups, pose, scratch, vel, bodies, report)
+    }
+
+    /// The first `groups` × [`LANES`] particles of the chunk, [`LANES`] at a time.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn groups(
+        &self,
+        base: usize,
+        groups: usize,
+        pose: &mut [Pose],
+        scratch: &mut [Scratch],
+        vel: &mut [Dof],
+        bodies: &mut [Ellipse],
+        report: &mut PassReport,
+    ) {
         let m = &self.mobility;
         let dm = m.major - m.minor;
         let fluid_rotation = m.rotation_per_shear_rate * self.shear_rate;
         let dt = self.dt;
-        for off in 0..pose.len() {
-            let p = base + off;
-            let contact = gather(self.force, self.pairs, p);
-            scratch[off].force = contact;
-            let mut f = contact;
-            if let Some(ext) = self.external {
-                f.x += ext[p].x;
-                f.y += ext[p].y;
-                f.theta += ext[p].theta;
+        let turn = !self.discs;
+        let load = |f: &dyn Fn(usize) -> f64| F4(std::array::from_fn(f));
+        for g in 0..groups {
+            let o = g * LANES;
+            let mut force = [Dof::default(); LANES];
+            for (l, f) in force.iter_mut().enumerate() {
+                *f = gather(self.force, self.pairs, base + o + l);
+                scratch[o + l].force = *f;
             }
-            // The drag law's size factor, on the force (exactly 1 for the printed law).
-            let k = self.translational_scale[p];
-            (f.x, f.y) = (k * f.x, k * f.y);
-            let q = pose[off];
-            let (c, s) = (q.cos, q.sin);
-            let ef = c * f.x + s * f.y;
-            let ux = self.shear_rate * (q.y - self.y_mid) + m.minor * f.x + dm * ef * c;
-            let uy = m.minor * f.y + dm * ef * s;
-            // ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)]/c_Mr.
+            let q = &pose[o..o + LANES];
+            let k = load(&|l| self.translational_scale[base + o + l]);
+            let fx = k * load(&|l| force[l].x);
+            let fy = k * load(&|l| force[l].y);
+            let (c, s) = (load(&|l| q[l].cos), load(&|l| q[l].sin));
+            let qy = load(&|l| q[l].y);
+            let ef = c * fx + s * fy;
+            let ux = self.shear_rate * (qy - self.y_mid) + m.minor * fx + dm * ef * c;
+            let uy = m.minor * fy + dm * ef * s;
             let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
-            let omega = coupling * fluid_rotation + f.theta * self.rotational_mobility[p];
-            let v = Dof { x: ux, y: uy, theta: omega };
-            vel[off] = v;
-            if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {
-                report.nonfinite = true;
+            let rot = load(&|l| self.rotational_mobility[base + o + l]);
+            let omega = coupling * fluid_rotation + load(&|l| force[l].theta) * rot;
+            for l in 0..LANES {
+                vel[o + l] = Dof { x: ux.0[l], y: uy.0[l], theta: omega.0[l] };
+                if !(ux.0[l].is_finite() && uy.0[l].is_finite() && omega.0[l].is_finite()) {
+                    report.nonfinite = true;
+                }
             }
-            let turn = !self.discs;
-            let next = match self.advance {
+            // The pose the step starts from and the velocity it moves with.
+            let (from, v) = match self.advance {
                 Advance::None => continue,
-                Advance::Predictor => {
-                    scratch[off].pose0 = q;
-                    advance(&q, &v, dt, turn)
+                Advance::Predictor | Advance::Euler => {
+                    for l in 0..LANES {
+                        scratch[o + l].pose0 = pose[o + l];
+                    }
+                    (o, (ux, uy, omega))
                 }
                 Advance::Corrector => {
-                    let v0 = self.vel0[p];
-                    let mean = Dof {
-                        x: 0.5 * (v0.x + v.x),
-                        y: 0.5 * (v0.y + v.y),
-                        theta: 0.5 * (v0.theta + v.theta),
-                    };
-                    advance(&scratch[off].pose0, &mean, dt, turn)
-                }
-                Advance::Euler => {
-                    scratch[off].pose0 = q;
-                    advance(&q, &v, dt, turn)
+                    let v0 = &self.vel0[base + o..base + o + LANES];
+                    let mean = (
+                        0.5 * (load(&|l| v0[l].x) + ux),
+                        0.5 * (load(&|l| v0[l].y) + uy),
+                        0.5 * (load(&|l| v0[l].theta) + omega),
+                    );
+                    (usize::MAX, mean)
                 }
             };
-            pose[off] = next;
+            let start =
+                |l: usize| if from == usize::MAX { scratch[o + l].pose0 } else { pose[o + l] };
+            let p0: [Pose; LANES] = std::array::from_fn(start);
+            let step = dt * v.2;
+            let (e_c, e_s) = (load(&|l| p0[l].cos), load(&|l| p0[l].sin));
+            let (cos, sin) = if turn { rotate_unit_x4(e_c, e_s, step) } else { (e_c, e_s) };
+            let x = load(&|l| p0[l].x) + dt * v.0;
+            let y = load(&|l| p0[l].y) + dt * v.1;
+            let theta = load(&|l| p0[l].theta) + step;
+            for l in 0..LANES {
+                pose[o + l] =
+                    Pose { x: x.0[l], y: y.0[l], theta: theta.0[l], cos: cos.0[l], sin: sin.0[l] };
+            }
+            let a = load(&|l| self.a[base + o + l]);
             if self.discs {
-                // A disc's shape matrix a²I does not turn.
-                bodies[off].x = next.x;
-                bodies[off].y = next.y;
+                for l in 0..LANES {
+                    bodies[o + l].x = x.0[l];
+                    bodies[o + l].y = y.0[l];
+                }
             } else {
-                bodies[off] = body_of(&next, self.a[p], bodies[off].b);
+                let b = load(&|l| bodies[o + l].b);
+                let (a2, b2) = (a * a, b * b);
+                let m11 = a2 * cos * cos + b2 * sin * sin;
+                let m12 = (a2 - b2) * cos * sin;
+                let m22 = a2 * sin * sin + b2 * cos * cos;
+                for l in 0..LANES {
+                    bodies[o + l] = Ellipse {
+                        x: x.0[l],
+                        y: y.0[l],
+                        cos: cos.0[l],
+                        sin: sin.0[l],
+                        a: a.0[l],
+                        b: b.0[l],
+                        m11: m11.0[l],
+                        m12: m12.0[l],
+                        m22: m22.0[l],
+                    };
+                }
             }
             if matches!(self.advance, Advance::Corrector | Advance::Euler) {
-                let (rx, ry) = self.ref_pos[p];
-                let moved = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);
-                let turned = (next.theta - self.ref_theta[p]).abs();
-                let d2 = boundary_displacement2(moved, turned, self.a[p], self.discs);
-                if d2 > report.max_displacement2 {
-                    report.max_displacement2 = d2;
+                let (dx, dy) = (
+                    x - load(&|l| self.ref_pos[base + o + l].0),
+                    y - load(&|l| self.ref_pos[base + o + l].1),
+                );
+                let moved = dx * dx + dy * dy;
+                let d2 = if self.discs {
+                    moved
+                } else {
+                    let turned = (theta - load(&|l| self.ref_theta[base + o + l])).abs();
+                    let reach = moved.sqrt() + a * turned;
+                    reach * reach
+                };
+                for l in 0..LANES {
+                    if d2.0[l] > report.max_displacement2 {
+                        report.max_displacement2 = d2.0[l];
+                    }
                 }
             }
         }
-        report
     }
+
+    /// Particle `off` of the chunk on its own.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn one(
+        &self,
+        base: usize,
+        off: usize,
+        pose: &mut [Pose],
+        scratch: &mut [Scratch],
+        vel: &mut [Dof],
+        bodies: &mut [Ellipse],
+        report: &mut PassReport,
+    ) {
+        let m = &self.mobility;
+        let dm = m.major - m.minor;
+        let fluid_rotation = m.rotation_per_shear_rate * self.shear_rate;
+        let dt = self.dt;
+        let p = base + off;
+        let contact = gather(self.force, self.pairs, p);
+        scratch[off].force = contact;
+        let mut f = contact;
+        if let Some(ext) = self.external {
+            f.x += ext[p].x;
+            f.y += ext[p].y;
+            f.theta += ext[p].theta;
+        }
+        // The drag law's size factor, on the force (exactly 1 for the printed law).
+        let k = self.translational_scale[p];
+        (f.x, f.y) = (k * f.x, k * f.y);
+        let q = pose[off];
+        let (c, s) = (q.cos, q.sin);
+        let ef = c * f.x + s * f.y;
+        let ux = self.shear_rate * (q.y - self.y_mid) + m.minor * f.x + dm * ef * c;
+        let uy = m.minor * f.y + dm * ef * s;
+        // ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)]/c_Mr.
+        let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
+        let omega = coupling * fluid_rotation + f.theta * self.rotational_mobility[p];
+        let v = Dof { x: ux, y: uy, theta: omega };
+        vel[off] = v;
+        if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {
+            report.nonfinite = true;
+        }
+        let turn = !self.discs;
+        let next = match self.advance {
+            Advance::None => return,
+            Advance::Predictor | Advance::Euler => {
+                scratch[off].pose0 = q;
+                advance(&q, &v, dt, turn)
+            }
+            Advance::Corrector => {
+                let v0 = self.vel0[p];
+                let mean = Dof {
+                    x: 0.5 * (v0.x + v.x),
+                    y: 0.5 * (v0.y + v.y),
+                    theta: 0.5 * (v0.theta + v.theta),
+                };
+                advance(&scratch[off].pose0, &mean, dt, turn)
+            }
+        };
+        pose[off] = next;
+        if self.discs {
+            // A disc's shape matrix a²I does not turn.
+            bodies[off].x = next.x;
+            bodies[off].y = next.y;
+        } else {
+            bodies[off] = body_of(&next, self.a[p], bodies[off].b);
+        }
+        if matches!(self.advance, Advance::Corrector | Advance::Euler) {
+            let (rx, ry) = self.ref_pos[p];
+            let moved = (next.x - rx) * (next.x - rx) + (next.y - ry) * (next.y - ry);
+            let turned = (next.theta - self.ref_theta[p]).abs();
+            let d2 = boundary_displacement2(moved, turned, self.a[p], self.discs);
+            if d2 > report.max_displacement2 {
+                report.max_displacement2 = d2;
+            }
+        }
+    }
+}
+
+/// Whether the particle pass takes [`LANES`] particles at a time: yes unless
+/// `ARREST_SCALAR_PARTICLES` is set (the test that the two paths agree, and benchmarks).
+fn lanes_enabled() -> bool {
+    use std::sync::OnceLock;
+    static LANES_ON: OnceLock<bool> = OnceLock::new();
+    *LANES_ON.get_or_init(|| std::env::var_os("ARREST_SCALAR_PARTICLES").is_none())
 }
 
 /// The square of how far any boundary point of a particle can have moved since the last

@@ -156,8 +156,7 @@ fn the_as_printed_fluid_rotation_turns_a_free_ellipse_against_the_flow() {
             [FluidRotation::Vorticity, FluidRotation::AsPrinted].into_iter().enumerate()
         {
             let p = ModelParams { fluid_rotation: rotation, ..params(alpha, 1e3, 0.0, 0.1) };
-            let mut s =
-                free_system(p, 20.0, &[ellipse(5.0, 1.0, theta, 0.8, alpha)], drive.clone());
+            let mut s = free_system(p, 20.0, &[ellipse(5.0, 1.0, theta, 0.8, alpha)], drive);
             let v = s.evaluated().velocities()[0];
             (omega[k], ux[k]) = (v.theta, v.x);
         }

@@ -144,42 +144,50 @@ fn results_are_byte_identical_for_one_and_two_threads() {
 }
 
 #[test]
-fn the_avx2_and_baseline_contact_kernels_give_byte_identical_results() {
-    // The batched contact kernel runs four lanes per AVX2 instruction when the processor has
-    // AVX2 and two per SSE2 instruction otherwise (ARREST_NO_AVX2 forces the latter); both do
-    // the scalar path's operations in its order, so frictional and frictionless runs of ~100
-    // particles (some 150 contacts, most solved in lanes) must agree to the byte.
-    if !arrest::core::lanes::avx2() {
-        // Both runs would take the baseline kernel: nothing to compare on this processor.
-        eprintln!("no AVX2 here: the two kernels cannot be compared");
-        return;
-    }
+fn the_avx2_baseline_and_scalar_paths_give_byte_identical_results() {
+    // The batched contact kernel and the particle pass run four lanes per AVX2 instruction when
+    // the processor has AVX2 and two per SSE2 instruction otherwise (ARREST_NO_AVX2 forces the
+    // latter); ARREST_SCALAR_PARTICLES makes the particle pass take one particle at a time. All
+    // do the scalar path's operations in its order, so frictional and frictionless ellipses and
+    // frictional discs (~100 particles, some 150 contacts, most solved in lanes) must agree to
+    // the byte. On a processor without AVX2 the first two coincide and the third still differs.
     let dir = scratch("avx2");
     let cache = dir.join("cache");
-    for friction in ["0.4", "0"] {
+    let variants: [(&str, Option<&str>); 3] = [
+        ("avx2", None),
+        ("baseline", Some("ARREST_NO_AVX2")),
+        ("scalar", Some("ARREST_SCALAR_PARTICLES")),
+    ];
+    for (friction, alpha) in [("0.4", "3"), ("0", "3"), ("0.4", "1")] {
         let mut results = Vec::new();
-        for avx2 in [true, false] {
-            let out = dir.join(format!("mu{friction}-{avx2}"));
+        for (name, env) in variants {
+            let out = dir.join(format!("mu{friction}-a{alpha}-{name}"));
             let mut cmd = arrest();
-            if !avx2 {
-                cmd.env("ARREST_NO_AVX2", "1");
+            if let Some(var) = env {
+                cmd.env(var, "1");
             }
             let status = cmd
                 .args(["run", "quick", "--out", out.to_str().unwrap()])
                 .args(["--cache", cache.to_str().unwrap(), "--quiet", "--threads", "1"])
                 .args(["--set", "particles.count=100", "--set"])
                 .arg(format!("particles.friction={friction}"))
+                .arg("--set")
+                .arg(format!("particles.aspect_ratio={alpha}"))
                 .status()
                 .expect("arrest runs");
             assert!(status.success());
             results.push(data_files(&out));
         }
         assert!(!results[0].is_empty());
-        for ((name, a), (_, b)) in results[0].iter().zip(&results[1]) {
-            assert!(
-                a == b,
-                "{name} differs between the AVX2 and baseline kernels (μp = {friction})"
-            );
+        for (k, other) in results.iter().enumerate().skip(1) {
+            for ((name, a), (_, b)) in results[0].iter().zip(other) {
+                assert!(
+                    a == b,
+                    "{name} differs between the {} and {} paths (μp = {friction}, α = {alpha})",
+                    variants[0].0,
+                    variants[k].0
+                );
+            }
         }
     }
     std::fs::remove_dir_all(&dir).ok();

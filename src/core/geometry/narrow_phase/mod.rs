@@ -417,6 +417,23 @@ pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
     rotate_renormalised(ux, uy, s, c)
 }
 
+/// [`rotate_unit`] in [`LANES`] lanes: each lane gets the scalar function's result bit for bit.
+#[inline(always)]
+pub fn rotate_unit_x4(ux: F4, uy: F4, angle: F4) -> (F4, F4) {
+    let small = angle.abs().lt(F4::splat(1e-3));
+    let (s, c) = if small == [true; LANES] {
+        small_angle_sin_cos(angle)
+    } else {
+        let (mut s, mut c) = ([0.0; LANES], [0.0; LANES]);
+        for l in 0..LANES {
+            let a = angle.0[l];
+            (s[l], c[l]) = if small[l] { small_angle_sin_cos(a) } else { a.sin_cos() };
+        }
+        (F4(s), F4(c))
+    };
+    rotate_renormalised(ux, uy, s, c)
+}
+
 /// The inputs of [`warm_normals_x4`]: [`LANES`] pairs already in contact, as lanes.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WarmLanesIn {
