@@ -70,7 +70,9 @@ pub(super) fn stress_panels(
                 scenes.insert(key)
             })
             .collect();
-        let mut forward_note = String::new();
+        // Each run's forward direction follows its own pre-shear angle; the title names it only
+        // when all runs of the panel agree, the legend always.
+        let mut forward_signs = std::collections::BTreeSet::new();
         for (ci, p) in mine.iter().enumerate() {
             let path = p.dir.join("timeseries.csv");
             let (h, rows) = read_csv(&path)?;
@@ -99,7 +101,8 @@ pub(super) fn stress_panels(
             let period = time[per.min(time.len() - 1)] - time[0];
             let rate0 = rate_v.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let sign = forward_sign(theta.first().copied().unwrap_or(0.0));
-            forward_note = format!("forward: γ̇ {} 0", if sign > 0.0 { ">" } else { "<" });
+            let forward = if sign > 0.0 { ">" } else { "<" };
+            forward_signs.insert(forward);
             let (mut tx, mut tau, mut tau_abs, mut g) = (vec![], vec![], vec![], vec![]);
             for k in lo..hi {
                 let t = (time[k] - time[lo]) / period;
@@ -126,7 +129,11 @@ pub(super) fn stress_panels(
                 ..Default::default()
             });
             stress.series.push(Series {
-                label: format!("τ/P, {} (from γ_acc = {:.1})", run_label(p), gacc[lo]),
+                label: format!(
+                    "τ/P, {} (from γ_acc = {:.1}; forward: γ̇ {forward} 0)",
+                    run_label(p),
+                    gacc[lo]
+                ),
                 x: tx.clone(),
                 y: tau,
                 colour,
@@ -143,7 +150,12 @@ pub(super) fn stress_panels(
             });
         }
         let kind = if any_presheared { "" } else { "random (no pre-sheared run), " };
-        stress.title = format!("τ/P, {kind}{tag} ({forward_note})");
+        let forward_note = match forward_signs.iter().collect::<Vec<_>>().as_slice() {
+            [one] => format!(" (forward: γ̇ {one} 0)"),
+            [] => String::new(),
+            _ => " (forward direction per run: legend)".to_string(),
+        };
+        stress.title = format!("τ/P, {kind}{tag}{forward_note}");
         stress_row.push(stress);
         rate_row.push(rate);
     }
