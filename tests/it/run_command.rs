@@ -471,3 +471,62 @@ fn progress_is_plain_lines_off_a_terminal() {
     assert!(!String::from_utf8_lossy(&quiet.stderr).contains("run: "));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_presheared_preparation_records_the_strain_it_sheared() {
+    // docs/MODEL.md "Preparations": the pre-shear runs until S2 and θ stop drifting over the
+    // last window (at least one window, at most the cap), or for a fixed strain; summary.json
+    // records the strain of each stage, which must be the steady drive's γ̇ × time.
+    let dir = scratch("preshear-strain");
+    let cache = dir.join("cache");
+    let summary = |rule: &[&str]| -> serde_json::Value {
+        let out = dir.join(format!("run-{}", rule.len()));
+        let mut args = vec!["run", "quick", "--out", out.to_str().unwrap()];
+        args.extend(["--cache", cache.to_str().unwrap(), "--quiet", "--threads", "1"]);
+        for set in ["preparation.kind=presheared", "particles.count=60", "run.strain=0.2"]
+            .iter()
+            .chain(rule)
+        {
+            args.extend(["--set", set]);
+        }
+        run_ok(&args);
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let shear_stages = |s: &serde_json::Value| -> Vec<serde_json::Value> {
+        let stages = s["preparation"]["stages"].as_array().expect("stages").clone();
+        for st in &stages {
+            if st["stage"]["drive"]["kind"] != "steady" {
+                assert_eq!(st["strain"].as_f64(), Some(0.0), "a stage without shear: {st}");
+            }
+        }
+        stages.into_iter().filter(|st| st["stage"]["drive"]["kind"] == "steady").collect()
+    };
+    let check_rate = |st: &serde_json::Value| {
+        let strain = st["strain"].as_f64().unwrap();
+        let rate = st["stage"]["drive"]["viscous_number"].as_f64().unwrap(); // γ̇ = J P/η_f
+        let time = st["time"].as_f64().unwrap();
+        assert!(
+            (strain - rate * time).abs() < 1e-6 * strain.max(1.0),
+            "{strain} vs {rate} × {time}"
+        );
+        strain
+    };
+    // Until steady: window 2, cap 8.
+    let s = summary(&["preparation.presheared_window=2", "preparation.presheared_max_strain=8"]);
+    let stages = shear_stages(&s);
+    assert_eq!(stages.len(), 1, "one pre-shear stage");
+    let st = &stages[0];
+    assert_eq!(st["stage"]["stop"]["until"], "steady_orientation");
+    let strain = check_rate(st);
+    assert!((2.0 - 1e-9..=8.0 + 1e-3).contains(&strain), "strain {strain} outside [window, cap]");
+    let settled = st["settled"].as_bool().unwrap();
+    assert_eq!(settled, strain < 8.0 - 1e-3, "settled {settled} at strain {strain} of cap 8");
+    // A fixed strain is sheared to the step.
+    let s = summary(&["preparation.presheared_strain=1.5"]);
+    let stages = shear_stages(&s);
+    assert_eq!(stages.len(), 1);
+    let strain = check_rate(&stages[0]);
+    let per_step = 0.1 * stages[0]["time"].as_f64().unwrap() / stages[0]["steps"].as_f64().unwrap();
+    assert!((strain - 1.5).abs() <= per_step + 1e-12, "fixed strain {strain} vs 1.5");
+    std::fs::remove_dir_all(&dir).ok();
+}
