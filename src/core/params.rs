@@ -173,6 +173,13 @@ fn check(
 }
 
 impl ModelParams {
+    /// Whether the particles are discs (α = 1): isotropic drag, exact disc contacts, no
+    /// direction to integrate.
+    #[inline]
+    pub fn discs(&self) -> bool {
+        self.aspect_ratio == 1.0
+    }
+
     /// Reject values outside the model's range, naming the field and the allowed range.
     pub fn validate(&self) -> Result<(), CoreError> {
         check(

@@ -220,7 +220,7 @@ pub(super) fn evaluate_stage(
         tangential_stiffness: m.derived.tangential_stiffness,
         friction: m.params.friction,
     };
-    let pair_report = pass.run(m.params.aspect_ratio == 1.0, out);
+    let pair_report = pass.run(m.params.discs(), out);
     counters.pair_secs += start.elapsed().as_secs_f64();
     counters.pair_evaluations += m.pairs.len() as u64;
     counters.contact_evaluations += pair_report.contacts;
@@ -259,7 +259,7 @@ fn particle_pass(
         dt: m.derived.dt,
         advance,
         vel0,
-        discs: m.params.aspect_ratio == 1.0,
+        discs: m.params.discs(),
     };
     let report = parallel::map_reduce4(
         &mut m.pose[..n],
@@ -401,7 +401,7 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
     let old = std::mem::take(&mut m.pairs);
     let mut new = PairList::default();
     buf.cells.build(&x, &y, &m.a, &m.group, lx, m.params.skin, &mut new);
-    if m.params.aspect_ratio != 1.0 {
+    if !m.params.discs() {
         // Ellipses: drop the pairs whose bodies grown by half the skin are apart on the centre
         // line (about 45 % of the bounding-circle pairs of a dense packing at α = 3): they
         // cannot touch before some boundary point has moved half a skin, which triggers the

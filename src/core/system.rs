@@ -209,7 +209,7 @@ impl System {
     /// for ellipses, re-derived from θ for discs, whose integration skips it.
     pub fn direction(&self, i: usize) -> (f64, f64) {
         let p = &self.model.pose[i];
-        if self.model.params.aspect_ratio == 1.0 {
+        if self.model.params.discs() {
             let (sin, cos) = p.theta.sin_cos();
             (cos, sin)
         } else {
@@ -508,7 +508,7 @@ impl System {
         let bodies = (0..total).map(|p| body_of(&state.pose[p], state.a[p], state.b[p])).collect();
         let derived = Derived::new(&state.params);
         let law = state.params.drag_law;
-        let discs = state.params.aspect_ratio == 1.0;
+        let discs = state.params.discs();
         let rotational_mobility = rotational_mobilities(&derived, law, &state.a, &state.b);
         let translational_scale = translational_scales(law, &state.a);
         let top_wall_drag = top_wall_drag_factor(law, &state.a[n_mobile + n_bottom..]);
