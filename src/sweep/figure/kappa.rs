@@ -284,5 +284,13 @@ mod tests {
         let mut own = point(false, 0.5, 0.5, None);
         own.friction = 0.4;
         assert_eq!(non_directional_s2(&arrested, &[other, own]), 0.5, "the same μp first");
+        // The bound itself: from 0.9 towards a non-directional 0.1, half of the way is 0.5.
+        let floor = point(false, 0.1, 0.1, None);
+        for (plateau, past) in [(0.499, true), (0.501, false)] {
+            let p = point(true, 0.9, plateau, Some((12.0, plateau)));
+            let extent = relaxation_extent(&p, &[p.clone(), floor.clone()]);
+            assert_eq!(matches!(extent, Extent::Complete(..)), past, "plateau {plateau}");
+            assert_eq!(matches!(extent, Extent::LessThanHalf), !past, "plateau {plateau}");
+        }
     }
 }
