@@ -146,12 +146,16 @@ def fit(rows, key, form):
 def main():
     runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
     runs = [d for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
-    # The laws are of the default drag model; runs of another one (run_draglaw.sh's
-    # Chwang–Wu test, docs/MODEL-NOTES.md "The J scale") are a different model, not a point of it.
-    other = [d for d in runs if 'drag = "' in (d / "preset.toml").read_text()
-             and 'drag = "as-printed"' not in (d / "preset.toml").read_text()]
+    # The laws are of the default model; runs of another one (run_draglaw.sh's Chwang–Wu test,
+    # docs/MODEL-NOTES.md "The J scale"; the literal fluid rotation, "The sign of the fluid's
+    # rotation") are a different model, not a point of it.
+    def other_model(d):
+        text = (d / "preset.toml").read_text()
+        return (('drag = "' in text and 'drag = "as-printed"' not in text)
+                or ('fluid_rotation = "' in text and 'fluid_rotation = "vorticity"' not in text))
+    other = [d for d in runs if other_model(d)]
     for d in other:
-        print(f"skipped {d.name}: another drag law")
+        print(f"skipped {d.name}: another model")
     rows = [analyse(d) for d in runs if d not in other]
     rows.sort(key=lambda r: (r["friction"], r["N"], r["J"], r["start"]))
     with open(out_csv, "w", newline="") as fh:
