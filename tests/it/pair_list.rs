@@ -4,7 +4,9 @@
 //! Checked against brute force: after every 4th step of a fast-sheared packing every touching
 //! pair is listed; and an ellipse turned in place beside a dropped neighbour gets it back before
 //! they touch (this second test fails with the rotation term of the rebuild criterion removed —
-//! checked; the first did not).
+//! checked; the first did not); and a pair 0.95 skin apart, pushed together, is listed from
+//! the start (fails for a pruning margin below 0.475 skin — checked with 0.1 and 0.45; the
+//! sheared-packing test passes even with 0.1, its pairs never approach at the worst rate).
 
 use crate::common::*;
 use arrest::core::geometry::Ellipse;
@@ -116,4 +118,37 @@ fn a_turning_ellipse_brings_a_dropped_neighbour_back_before_touching() {
         }
     }
     assert!(touched, "the tips never reached the neighbour");
+}
+
+/// Two ellipses side by side pushed straight at each other: a pair whose surfaces are 0.95 skin
+/// apart must be listed (the grown bodies overlap), because both move by less than half a skin
+/// — no rebuild — before they touch. Fails for any pruning margin below 0.475 skin per body
+/// (checked with 0.1 skin: the pair is dropped and touches unlisted).
+#[test]
+fn a_pair_within_the_skin_stays_listed_until_it_touches() {
+    use arrest::core::Dof;
+    let (a, alpha) = (0.9, 3.0);
+    let b = a / alpha;
+    let mut p = params(alpha, 1e3, 0.0, 0.1);
+    p.skin = 0.25;
+    let gap = 0.95 * p.skin;
+    let particles =
+        [ellipse(5.0, 5.0, 0.0, a, alpha), ellipse(5.0, 5.0 + 2.0 * b + gap, 0.0, a, alpha)];
+    let mut s = free_system(p, 20.0, &particles, Drive::None);
+    assert_eq!(s.to_state().pairs.len(), 1, "a pair within the skin must start listed");
+    let push = |f: f64| Dof { x: 0.0, y: f, theta: 0.0 };
+    s.set_external_force(Some(vec![push(0.5), push(-0.5)])).unwrap();
+    let rebuilds = s.counters().rebuilds;
+    let mut touched = false;
+    for _ in 0..20_000 {
+        s.step().unwrap();
+        let state = s.to_state();
+        if !touching_pairs(&state).is_empty() {
+            touched = true;
+            assert_eq!(state.pairs.len(), 1, "touching but not listed");
+            break;
+        }
+    }
+    assert!(touched, "the ellipses never touched");
+    assert_eq!(s.counters().rebuilds, rebuilds, "no rebuild before touching (each moved < skin/2)");
 }
