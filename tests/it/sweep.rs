@@ -117,6 +117,21 @@ fn a_local_sweep_runs_every_point_once_and_tabulates_them() {
     let frictional = plotted.iter().find(|r| r[1] == "0.4").expect("a μp = 0.4 row");
     let y: f64 = frictional[4].parse().unwrap();
     assert!((y - 0.5 * (phi(&rows[2]) + phi(&rows[3]))).abs() < 1e-12, "mean of the seeds");
+    // SI "Protocol": the frictionless runs only (γ0 ≤ 0.1), φ, S2, Z, |μ*| in four panels named
+    // by their quantity in the CSV, one point per panel here (one J', one γ0, one preparation),
+    // the mean of the two seeds.
+    let proto = base.join("fig/protocol.png");
+    ok(&["figure", "protocol", "--from", dir.to_str().unwrap(), "--out", proto.to_str().unwrap()]);
+    let csv = std::fs::read_to_string(proto.with_extension("csv")).unwrap();
+    let cells: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    let panels: std::collections::BTreeSet<&str> = cells.iter().map(|r| r[1]).collect();
+    let expected = ["contact_number", "nematic_order", "packing_fraction", "stress_ratio"];
+    assert_eq!(panels.into_iter().collect::<Vec<_>>(), expected, "{csv}");
+    assert_eq!(cells.len(), 4, "one point per panel: {csv}");
+    let drawn_phi: f64 =
+        cells.iter().find(|r| r[1] == "packing_fraction").unwrap()[4].parse().unwrap();
+    let frictionless = 0.5 * (phi(&rows[0]) + phi(&rows[1]));
+    assert!((drawn_phi - frictionless).abs() < 1e-12, "φ {drawn_phi} vs {frictionless}");
     // Fig. 3: |η*| against φ and Z, every run a point (4 runs × 2 abscissae), all finite.
     let eta = base.join("fig/viscosity.png");
     ok(&["figure", "viscosity", "--from", dir.to_str().unwrap(), "--out", eta.to_str().unwrap()]);

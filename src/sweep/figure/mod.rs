@@ -363,10 +363,12 @@ fn j_prime_quantity(name: FigureName) -> JPrimeQuantity {
 
 /// One panel of a quantity against the measured J' for the points `mine` (all of friction
 /// `mu`), one series per (γ0, preparation), with this model's steady-shear law in grey.
+#[allow(clippy::too_many_arguments)]
 fn j_prime_panel(
     mine: &[&FigurePoint],
     (key, label, law): JPrimeQuantity,
     mu: f64,
+    panel_tag: &str,
     fig: &str,
     fits: Option<&Value>,
     csv: &mut String,
@@ -382,7 +384,7 @@ fn j_prime_panel(
             Some((p.nominal_viscous_number.to_bits(), (j.0, v, e)))
         }))
     };
-    let prefix = format!("{fig},{mu}");
+    let prefix = format!("{fig},{panel_tag}");
     amplitude_series(&mut panel, mine, average_seeds, &prefix, csv, report);
     if let (Some(fits), Some((law_key, minus))) = (fits, law) {
         let key = format!("{law_key}, μp = {}", if mu > 0.0 { "0.4" } else { "0" });
@@ -438,8 +440,17 @@ pub fn draw(
             {
                 let mine: Vec<&FigurePoint> =
                     points.iter().filter(|p| (p.friction - mu).abs() < 1e-9).collect();
-                let mut panel =
-                    j_prime_panel(&mine, quantity, mu, &fig, fits.as_ref(), &mut csv, &mut report);
+                let panel_tag = mu.to_string();
+                let mut panel = j_prime_panel(
+                    &mine,
+                    quantity,
+                    mu,
+                    &panel_tag,
+                    &fig,
+                    fits.as_ref(),
+                    &mut csv,
+                    &mut report,
+                );
                 panel.title = tag.to_string();
                 panel.legend_upper_right = name != FigureName::ComplexFriction;
                 panels.push(panel);
@@ -458,8 +469,17 @@ pub fn draw(
                 ("(d)", FigureName::ComplexFriction),
             ] {
                 let quantity = j_prime_quantity(q);
-                let mut panel =
-                    j_prime_panel(&mine, quantity, 0.0, &fig, fits.as_ref(), &mut csv, &mut report);
+                // The CSV's panel column names the quantity (all four panels are μp = 0).
+                let mut panel = j_prime_panel(
+                    &mine,
+                    quantity,
+                    0.0,
+                    quantity.0,
+                    &fig,
+                    fits.as_ref(),
+                    &mut csv,
+                    &mut report,
+                );
                 panel.title =
                     format!("{letter} {}, frictionless, γ0 ≤ {PROTOCOL_MAX_AMPLITUDE}", quantity.1);
                 panel.legend_upper_right = q != FigureName::ComplexFriction;
