@@ -7,20 +7,40 @@ use crate::io::plot::{PALETTE, Panel, Series};
 use crate::io::table::read_csv;
 use crate::measure::relaxation::{Relaxation, Verdict};
 use anyhow::Result;
+use std::collections::HashMap;
 use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Tables already read, by path: each run's `cycles.csv` and `timeseries.csv` are read once for
+/// all four quantities.
+type Tables = HashMap<PathBuf, (Vec<String>, Vec<Vec<f64>>)>;
+
+/// The table at `path`, read on first use.
+fn table(tables: &mut Tables, path: PathBuf) -> Result<&(Vec<String>, Vec<Vec<f64>>)> {
+    if !tables.contains_key(&path) {
+        let t = read_csv(&path)?;
+        tables.insert(path.clone(), t);
+    }
+    Ok(&tables[&path])
+}
 
 /// Per-cycle values of `key` of a finished point against the accumulated strain: φ, Z and S2
 /// from `cycles.csv`, θ as the per-cycle mean of `timeseries.csv` (as the summary fits them).
-fn per_cycle_series(p: &FigurePoint, key: &str) -> Result<(Vec<f64>, Vec<f64>)> {
+fn per_cycle_series(
+    p: &FigurePoint,
+    key: &str,
+    tables: &mut Tables,
+) -> Result<(Vec<f64>, Vec<f64>)> {
     let cycles = p.dir.join("cycles.csv");
-    let (header, rows) = read_csv(&cycles)?;
-    let x = table_column(&cycles, &header, &rows, "accumulated_strain")?;
+    let (header, rows) = table(tables, cycles.clone())?;
+    let x = table_column(&cycles, header, rows, "accumulated_strain")?;
     let y = if key == "mean_angle_deg" {
         let path = p.dir.join("timeseries.csv");
-        let (h, ts) = read_csv(&path)?;
-        per_cycle_means(&table_column(&path, &h, &ts, key)?, p.samples_per_cycle)
+        let (h, ts) = table(tables, path.clone())?;
+        per_cycle_means(&table_column(&path, h, ts, key)?, p.samples_per_cycle)
     } else {
-        table_column(&cycles, &header, &rows, key)?
+        let (header, rows) = table(tables, cycles.clone())?;
+        table_column(&cycles, header, rows, key)?
     };
     let n = x.len().min(y.len());
     Ok((x[..n].to_vec(), y[..n].to_vec()))
@@ -34,6 +54,7 @@ pub(super) fn panels(
     report: &mut FigureReport,
 ) -> Result<Vec<Panel>> {
     let mut panels = Vec::new();
+    let mut tables = Tables::new();
     let quantities = [
         ("mean_angle_deg", "θ_e·ŷ (°)"),
         ("nematic_order", "S2"),
@@ -67,7 +88,7 @@ pub(super) fn panels(
             let mut labelled = std::collections::BTreeSet::new();
             let mut fit_labelled = false;
             for p in &mine {
-                let (x, y) = per_cycle_series(p, key)?;
+                let (x, y) = per_cycle_series(p, key, &mut tables)?;
                 let ci = groups.iter().position(|g| *g == group(p)).unwrap_or(0);
                 let series = run_label(p);
                 for (a, b) in x.iter().zip(&y) {
