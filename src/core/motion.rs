@@ -4,8 +4,8 @@
 //! Force balance gives the velocity directly:
 //! u = u_f(y) + (1/(3π η_f)) [(e eᵀ)/c_fa + (I − e eᵀ)/c_fb] F,
 //! ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)] / c_Mr,
-//! with the fluid u_f(y) = (γ̇ (y − y_mid), 0), ω_f = −γ̇/2 (`model.fluid_rotation`), and F, τ the summed contact force and
-//! torque. The major-axis direction e = (cos θ, sin θ) is kept as a unit vector next to θ and
+//! with the fluid u_f(y) = (γ̇ (y − y_mid), 0), ω_f = −γ̇/2 (`model.fluid_rotation`), and F, τ the
+//! summed contact force and torque. The major-axis direction e = (cos θ, sin θ) is kept as a unit vector next to θ and
 //! turned by the same angle increment (no trigonometry per step); it is re-derived from θ at every
 //! pair-list rebuild.
 
@@ -141,7 +141,8 @@ impl ParticlePass<'_> {
     /// Process the chunk of mobile particles starting at `base`: [`LANES`] particles at a time
     /// (in the AVX2 build when the processor has it), the rest and any run with external forces
     /// one by one. Each lane performs the scalar path's operations in its order, so the results
-    /// are the same bit for bit (`lanes_and_scalar_particle_passes_agree_bit_for_bit`).
+    /// are the same bit for bit
+    /// (`run_command::the_avx2_baseline_and_scalar_paths_give_byte_identical_results`).
     pub fn run(
         &self,
         base: usize,
@@ -230,28 +231,26 @@ impl ParticlePass<'_> {
                     report.nonfinite = true;
                 }
             }
-            // The pose the step starts from and the velocity it moves with.
-            let (from, v) = match self.advance {
+            // The velocity the step moves with; it starts from `pose0` (just saved for the
+            // predictor and Euler, kept from the predictor for the corrector).
+            let v = match self.advance {
                 Advance::None => continue,
                 Advance::Predictor | Advance::Euler => {
                     for l in 0..LANES {
                         scratch[o + l].pose0 = pose[o + l];
                     }
-                    (o, (ux, uy, omega))
+                    (ux, uy, omega)
                 }
                 Advance::Corrector => {
                     let v0 = &self.vel0[base + o..base + o + LANES];
-                    let mean = (
+                    (
                         0.5 * (load(&|l| v0[l].x) + ux),
                         0.5 * (load(&|l| v0[l].y) + uy),
                         0.5 * (load(&|l| v0[l].theta) + omega),
-                    );
-                    (usize::MAX, mean)
+                    )
                 }
             };
-            let start =
-                |l: usize| if from == usize::MAX { scratch[o + l].pose0 } else { pose[o + l] };
-            let p0: [Pose; LANES] = std::array::from_fn(start);
+            let p0: [Pose; LANES] = std::array::from_fn(|l| scratch[o + l].pose0);
             let step = dt * v.2;
             let (e_c, e_s) = (load(&|l| p0[l].cos), load(&|l| p0[l].sin));
             let (cos, sin) = if turn { rotate_unit_x4(e_c, e_s, step) } else { (e_c, e_s) };
