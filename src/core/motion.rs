@@ -231,26 +231,29 @@ impl ParticlePass<'_> {
                     report.nonfinite = true;
                 }
             }
-            // The velocity the step moves with; it starts from `pose0` (just saved for the
-            // predictor and Euler, kept from the predictor for the corrector).
-            let v = match self.advance {
+            // The velocity the step moves with, and whether it starts from the saved `pose0`
+            // (the corrector) or from the current pose (the predictor and Euler, which save it;
+            // reading it back from `pose0` instead measured 10 % slower).
+            let (from_saved, v) = match self.advance {
                 Advance::None => continue,
                 Advance::Predictor | Advance::Euler => {
                     for l in 0..LANES {
                         scratch[o + l].pose0 = pose[o + l];
                     }
-                    (ux, uy, omega)
+                    (false, (ux, uy, omega))
                 }
                 Advance::Corrector => {
                     let v0 = &self.vel0[base + o..base + o + LANES];
-                    (
+                    let mean = (
                         0.5 * (load(&|l| v0[l].x) + ux),
                         0.5 * (load(&|l| v0[l].y) + uy),
                         0.5 * (load(&|l| v0[l].theta) + omega),
-                    )
+                    );
+                    (true, mean)
                 }
             };
-            let p0: [Pose; LANES] = std::array::from_fn(|l| scratch[o + l].pose0);
+            let start = |l: usize| if from_saved { scratch[o + l].pose0 } else { pose[o + l] };
+            let p0: [Pose; LANES] = std::array::from_fn(start);
             let step = dt * v.2;
             let (e_c, e_s) = (load(&|l| p0[l].cos), load(&|l| p0[l].sin));
             let (cos, sin) = if turn { rotate_unit_x4(e_c, e_s, step) } else { (e_c, e_s) };
