@@ -124,6 +124,8 @@ pub trait Lane:
 {
     /// Square root (correctly rounded).
     fn sqrt(self) -> Self;
+    /// |x| (exact).
+    fn abs(self) -> Self;
 }
 
 impl Lane for f64 {
@@ -131,12 +133,20 @@ impl Lane for f64 {
     fn sqrt(self) -> f64 {
         f64::sqrt(self)
     }
+    #[inline(always)]
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
 }
 
 impl Lane for F4 {
     #[inline(always)]
     fn sqrt(self) -> F4 {
         F4::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> F4 {
+        F4::abs(self)
     }
 }
 

@@ -5,21 +5,24 @@
 //! u = u_f(y) + (1/(3π η_f)) [(e eᵀ)/c_fa + (I − e eᵀ)/c_fb] F,
 //! ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)] / c_Mr,
 //! with the fluid u_f(y) = (γ̇ (y − y_mid), 0), ω_f = −γ̇/2 (`model.fluid_rotation`), and F, τ the
-//! summed contact force and torque. The major-axis direction e = (cos θ, sin θ) is kept as a unit vector next to θ and
-//! turned by the same angle increment (no trigonometry per step); it is re-derived from θ at every
-//! pair-list rebuild.
+//! summed contact force and torque. The major-axis direction e = (cos θ, sin θ) is kept as a unit
+//! vector next to θ and turned by the same angle increment (no trigonometry per step); it is
+//! re-derived from θ at every pair-list rebuild. The formulas are written once, generic over
+//! [`Lane`], for the scalar path and the lanes of four particles.
 
 use super::contact_law::PairForce;
 use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
+use super::geometry::ellipse::shape_matrix;
 use super::geometry::narrow_phase::{rotate_unit, rotate_unit_x4};
 use super::guards::PassReport;
-use super::lanes::{F4, LANES};
+use super::lanes::{F4, LANES, Lane};
 use super::params::Derived;
 use super::state::{Dof, Pose};
 use super::units::FLUID_VISCOSITY;
 use std::f64::consts::PI;
+use std::ops::{Mul, Sub};
 
 /// Per-particle scratch of a step.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -200,9 +203,6 @@ impl ParticlePass<'_> {
         bodies: &mut [Ellipse],
         report: &mut PassReport,
     ) {
-        let m = &self.mobility;
-        let dm = m.major - m.minor;
-        let fluid_rotation = m.rotation_per_shear_rate * self.shear_rate;
         let dt = self.dt;
         let turn = !self.discs;
         let load = |f: &dyn Fn(usize) -> f64| F4(std::array::from_fn(f));
@@ -214,17 +214,12 @@ impl ParticlePass<'_> {
                 scratch[o + l].force = *f;
             }
             let q = &pose[o..o + LANES];
-            let k = load(&|l| self.translational_scale[base + o + l]);
-            let fx = k * load(&|l| force[l].x);
-            let fy = k * load(&|l| force[l].y);
-            let (c, s) = (load(&|l| q[l].cos), load(&|l| q[l].sin));
-            let qy = load(&|l| q[l].y);
-            let ef = c * fx + s * fy;
-            let ux = self.shear_rate * (qy - self.y_mid) + m.minor * fx + dm * ef * c;
-            let uy = m.minor * fy + dm * ef * s;
-            let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
-            let rot = load(&|l| self.rotational_mobility[base + o + l]);
-            let omega = coupling * fluid_rotation + load(&|l| force[l].theta) * rot;
+            let (ux, uy, omega) = self.velocity(
+                load(&|l| self.translational_scale[base + o + l]),
+                (load(&|l| force[l].x), load(&|l| force[l].y), load(&|l| force[l].theta)),
+                (load(&|l| q[l].y), load(&|l| q[l].cos), load(&|l| q[l].sin)),
+                load(&|l| self.rotational_mobility[base + o + l]),
+            );
             for l in 0..LANES {
                 vel[o + l] = Dof { x: ux.0[l], y: uy.0[l], theta: omega.0[l] };
                 if !(ux.0[l].is_finite() && uy.0[l].is_finite() && omega.0[l].is_finite()) {
@@ -272,10 +267,7 @@ impl ParticlePass<'_> {
                 }
             } else {
                 let b = load(&|l| bodies[o + l].b);
-                let (a2, b2) = (a * a, b * b);
-                let m11 = a2 * cos * cos + b2 * sin * sin;
-                let m12 = (a2 - b2) * cos * sin;
-                let m22 = a2 * sin * sin + b2 * cos * cos;
+                let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
                 for l in 0..LANES {
                     bodies[o + l] = Ellipse {
                         x: x.0[l],
@@ -295,14 +287,8 @@ impl ParticlePass<'_> {
                     x - load(&|l| self.ref_pos[base + o + l].0),
                     y - load(&|l| self.ref_pos[base + o + l].1),
                 );
-                let moved = dx * dx + dy * dy;
-                let d2 = if self.discs {
-                    moved
-                } else {
-                    let turned = (theta - load(&|l| self.ref_theta[base + o + l])).abs();
-                    let reach = moved.sqrt() + a * turned;
-                    reach * reach
-                };
+                let turned = (theta - load(&|l| self.ref_theta[base + o + l])).abs();
+                let d2 = boundary_displacement2(dx * dx + dy * dy, turned, a, self.discs);
                 for l in 0..LANES {
                     if d2.0[l] > report.max_displacement2 {
                         report.max_displacement2 = d2.0[l];
@@ -310,6 +296,34 @@ impl ParticlePass<'_> {
                 }
             }
         }
+    }
+
+    /// The overdamped velocity (u_x, u_y, ω) of particles (one or a lane of them) at height y
+    /// with direction e = (cos, sin), from the summed force and torque (F_x, F_y, τ), the drag
+    /// law's size factor k on the force (exactly 1 for the printed law) and the rotational
+    /// mobility 1/(4π η_f a b c_Mr): u = u_f(y) + k [(e eᵀ)/c_fa + (I − e eᵀ)/c_fb] F/(3π η_f),
+    /// ω = (c_Ma e_x² + c_Mb e_y²) ω_f/c_Mr + τ/(4π η_f a b c_Mr) (docs/MODEL.md).
+    #[inline(always)]
+    fn velocity<T: Lane + Sub<f64, Output = T>>(
+        &self,
+        k: T,
+        (fx, fy, torque): (T, T, T),
+        (y, c, s): (T, T, T),
+        rotational_mobility: T,
+    ) -> (T, T, T)
+    where
+        f64: Mul<T, Output = T>,
+    {
+        let m = &self.mobility;
+        let dm = m.major - m.minor;
+        // ω_f = (ω_f/γ̇) γ̇, an f64 product (spelled out: `f64: Mul<T>` is in scope).
+        let fluid_rotation = <f64 as Mul<f64>>::mul(m.rotation_per_shear_rate, self.shear_rate);
+        let (fx, fy) = (k * fx, k * fy);
+        let ef = c * fx + s * fy;
+        let ux = self.shear_rate * (y - self.y_mid) + m.minor * fx + dm * ef * c;
+        let uy = m.minor * fy + dm * ef * s;
+        let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
+        (ux, uy, coupling * fluid_rotation + torque * rotational_mobility)
     }
 
     /// Particle `off` of the chunk on its own.
@@ -325,9 +339,6 @@ impl ParticlePass<'_> {
         bodies: &mut [Ellipse],
         report: &mut PassReport,
     ) {
-        let m = &self.mobility;
-        let dm = m.major - m.minor;
-        let fluid_rotation = m.rotation_per_shear_rate * self.shear_rate;
         let dt = self.dt;
         let p = base + off;
         let contact = gather(self.force, self.pairs, p);
@@ -338,17 +349,13 @@ impl ParticlePass<'_> {
             f.y += ext[p].y;
             f.theta += ext[p].theta;
         }
-        // The drag law's size factor, on the force (exactly 1 for the printed law).
-        let k = self.translational_scale[p];
-        (f.x, f.y) = (k * f.x, k * f.y);
         let q = pose[off];
-        let (c, s) = (q.cos, q.sin);
-        let ef = c * f.x + s * f.y;
-        let ux = self.shear_rate * (q.y - self.y_mid) + m.minor * f.x + dm * ef * c;
-        let uy = m.minor * f.y + dm * ef * s;
-        // ω = [(c_Ma e_x² + c_Mb e_y²) ω_f + τ/(4π η_f a b)]/c_Mr.
-        let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
-        let omega = coupling * fluid_rotation + f.theta * self.rotational_mobility[p];
+        let (ux, uy, omega) = self.velocity(
+            self.translational_scale[p],
+            (f.x, f.y, f.theta),
+            (q.y, q.cos, q.sin),
+            self.rotational_mobility[p],
+        );
         let v = Dof { x: ux, y: uy, theta: omega };
         vel[off] = v;
         if !(ux.is_finite() && uy.is_finite() && omega.is_finite()) {
@@ -404,8 +411,8 @@ fn lanes_enabled() -> bool {
 /// at most a |Δθ|), |Δr|² for a disc, whose turning moves no boundary. `moved` is |Δr|², `turned`
 /// |Δθ|. The pair list stays valid while this is below (skin/2)² for every particle
 /// (docs/MODEL.md, "Broad phase").
-#[inline]
-pub fn boundary_displacement2(moved: f64, turned: f64, a: f64, disc: bool) -> f64 {
+#[inline(always)]
+pub fn boundary_displacement2<T: Lane>(moved: T, turned: T, a: T, disc: bool) -> T {
     if disc {
         moved
     } else {

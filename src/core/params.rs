@@ -51,14 +51,6 @@ pub enum DragLaw {
 }
 
 impl DragLaw {
-    /// The name used in presets.
-    pub fn name(self) -> &'static str {
-        match self {
-            DragLaw::AsPrinted => "as-printed",
-            DragLaw::ChwangWu => "chwang-wu",
-        }
-    }
-
     /// Factor on the printed translational drag of a particle with major semi-axis `a` (d̄).
     pub fn force_factor(self, a: f64) -> f64 {
         match self {
@@ -90,14 +82,6 @@ pub enum FluidRotation {
 }
 
 impl FluidRotation {
-    /// The name used in presets.
-    pub fn name(self) -> &'static str {
-        match self {
-            FluidRotation::Vorticity => "vorticity",
-            FluidRotation::AsPrinted => "as-printed",
-        }
-    }
-
     /// ω_f/γ̇.
     pub fn per_shear_rate(self) -> f64 {
         match self {

@@ -383,7 +383,8 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
         let (sin, cos) = p.theta.sin_cos();
         (p.cos, p.sin) = (cos, sin);
     }
-    m.ref_theta = m.pose.iter().map(|p| p.theta).collect();
+    m.ref_theta.clear();
+    m.ref_theta.extend(m.pose.iter().map(|p| p.theta));
     if let Some(w) = &mut m.walls {
         w.bottom_offset -= lx * (w.bottom_offset / lx).floor();
         w.top_offset -= lx * (w.top_offset / lx).floor();
@@ -434,7 +435,8 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
     m.pairs = new;
     m.warm = warm;
     m.springs = springs;
-    m.ref_pos = m.pose.iter().map(|p| (p.x, p.y)).collect();
+    m.ref_pos.clear();
+    m.ref_pos.extend(m.pose.iter().map(|p| (p.x, p.y)));
     buf.last_report.max_displacement2 = 0.0;
     buf.stage0_current = false;
     counters.rebuilds += 1;

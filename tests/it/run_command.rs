@@ -501,6 +501,7 @@ fn a_presheared_preparation_records_the_strain_it_sheared() {
         }
         stages.into_iter().filter(|st| st["stage"]["drive"]["kind"] == "steady").collect()
     };
+    // The stage's strain, checked against γ̇ × time, and γ̇ δt (the strain of one step).
     let check_rate = |st: &serde_json::Value| {
         let strain = st["strain"].as_f64().unwrap();
         let rate = st["stage"]["drive"]["viscous_number"].as_f64().unwrap(); // γ̇ = J P/η_f
@@ -509,7 +510,7 @@ fn a_presheared_preparation_records_the_strain_it_sheared() {
             (strain - rate * time).abs() < 1e-6 * strain.max(1.0),
             "{strain} vs {rate} × {time}"
         );
-        strain
+        (strain, rate * time / st["steps"].as_f64().unwrap())
     };
     // Until steady: window 2, cap 8.
     let s = summary(&["preparation.presheared_window=2", "preparation.presheared_max_strain=8"]);
@@ -517,7 +518,7 @@ fn a_presheared_preparation_records_the_strain_it_sheared() {
     assert_eq!(stages.len(), 1, "one pre-shear stage");
     let st = &stages[0];
     assert_eq!(st["stage"]["stop"]["until"], "steady_orientation");
-    let strain = check_rate(st);
+    let (strain, _) = check_rate(st);
     assert!((2.0 - 1e-9..=8.0 + 1e-3).contains(&strain), "strain {strain} outside [window, cap]");
     let settled = st["settled"].as_bool().unwrap();
     assert_eq!(settled, strain < 8.0 - 1e-3, "settled {settled} at strain {strain} of cap 8");
@@ -525,8 +526,7 @@ fn a_presheared_preparation_records_the_strain_it_sheared() {
     let s = summary(&["preparation.presheared_strain=1.5"]);
     let stages = shear_stages(&s);
     assert_eq!(stages.len(), 1);
-    let strain = check_rate(&stages[0]);
-    let per_step = 0.1 * stages[0]["time"].as_f64().unwrap() / stages[0]["steps"].as_f64().unwrap();
+    let (strain, per_step) = check_rate(&stages[0]);
     assert!((strain - 1.5).abs() <= per_step + 1e-12, "fixed strain {strain} vs 1.5");
     std::fs::remove_dir_all(&dir).ok();
 }

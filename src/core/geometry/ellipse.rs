@@ -6,6 +6,16 @@
 //! h(n) = √(nᵀ M n) = √(a²(n·e)² + b²(n·e⊥)²), and the support point in direction n is
 //! r + M n / h(n) (docs/MODEL.md, "Geometry").
 
+use crate::core::lanes::Lane;
+
+/// The shape matrix M = R(θ) diag(a², b²) R(θ)ᵀ as (M₁₁, M₁₂, M₂₂), from e = (cos θ, sin θ);
+/// generic over [`Lane`] so that the particle pass's lanes share this one formula.
+#[inline(always)]
+pub fn shape_matrix<T: Lane>(a: T, b: T, cos: T, sin: T) -> (T, T, T) {
+    let (a2, b2) = (a * a, b * b);
+    (a2 * cos * cos + b2 * sin * sin, (a2 - b2) * cos * sin, a2 * sin * sin + b2 * cos * cos)
+}
+
 /// An ellipse with its shape matrix precomputed for contact queries.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Ellipse {
@@ -39,19 +49,8 @@ impl Ellipse {
     /// The same from the major-axis direction e = (cos θ, sin θ) (a unit vector).
     #[inline]
     pub fn with_direction(x: f64, y: f64, a: f64, b: f64, cos: f64, sin: f64) -> Self {
-        let a2 = a * a;
-        let b2 = b * b;
-        Ellipse {
-            x,
-            y,
-            cos,
-            sin,
-            a,
-            b,
-            m11: a2 * cos * cos + b2 * sin * sin,
-            m12: (a2 - b2) * cos * sin,
-            m22: a2 * sin * sin + b2 * cos * cos,
-        }
+        let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
+        Ellipse { x, y, cos, sin, a, b, m11, m12, m22 }
     }
 
     /// det M = a² b².
