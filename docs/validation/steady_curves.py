@@ -143,6 +143,23 @@ def fit(rows, key, form):
         return None
 
 
+def by_viscous_number(rows, key):
+    """One fit point per J: the mean over the steady runs at that J (seeds, continued runs).
+    Its error is the larger of the runs' combined block error and their scatter, std/√n: runs
+    of one J from different seeds or histories differ by more than one run's block error when
+    the packing's structure (frictionless ellipses order into domains) is history-dependent."""
+    out = []
+    for j in sorted({r["J"] for r in rows}):
+        sel = [r for r in rows if r["J"] == j]
+        y = np.array([r[key] for r in sel])
+        e = np.array([r[key + "_err"] for r in sel])
+        err = np.sqrt((e**2).sum()) / len(sel)
+        if len(sel) > 1:
+            err = max(err, y.std(ddof=1) / np.sqrt(len(sel)))
+        out.append({"J": j, key: y.mean(), key + "_err": err, "runs": len(sel)})
+    return out
+
+
 def main():
     runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
     runs = [d for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
@@ -187,16 +204,17 @@ def main():
             if ns:
                 ax.plot([r["J"] for r in ns], [r[key] for r in ns], "x", color=colour,
                         label=f"μp = {mu} (not steady)")
-            if len(st) >= 4:
-                res = fit(st, key, form)
+            points = by_viscous_number(st, key)
+            if len(points) >= 4:
+                res = fit(points, key, form)
                 if res:
                     f, p, err, chi2 = res
                     fits[f"{key}, μp = {mu:g}"] = {
                         "c": [p[0], err[0]], "a": [p[1], err[1]], "n": [p[2], err[2]],
-                        "chi2_per_dof": chi2, "points": len(st),
+                        "chi2_per_dof": chi2, "points": len(points), "runs": len(st),
                     }
-                    jj = np.logspace(np.log10(min(r["J"] for r in st)),
-                                     np.log10(max(r["J"] for r in st)), 100)
+                    jj = np.logspace(np.log10(min(r["J"] for r in points)),
+                                     np.log10(max(r["J"] for r in points)), 100)
                     ax.plot(jj, f(jj, *p), "-", color=colour, lw=1)
         ax.set_xscale("log")
         ax.set_xlabel("J")
@@ -222,11 +240,12 @@ def main():
                   f"{r['steady_from_strain'] if r['steady'] else 'not steady'} | "
                   f"{paren(v('phi'))} | {paren(v('Z', 2))} | {r['sigma_yy']:.2f} | "
                   f"{paren(v('mu_sym'))} | {paren(v('mu_xy'))} | {paren(v('mu_wall'))} |")
-    md += ["", "| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | points |", "|---|---|---|---|---|---|"]
+    md += ["", "| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | J values (steady runs) |",
+           "|---|---|---|---|---|---|"]
     for k, v in fits.items():
         f = lambda p: f"{p[0]:.3g} ± {p[1]:.2g}" if p[1] == p[1] else f"{p[0]:.3g} (at its bound)"
         md.append(f"| {k} | {f(v['c'])} | {f(v['a'])} | {f(v['n'])} | "
-                  f"{v['chi2_per_dof']:.2f} | {v['points']} |")
+                  f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) |")
     out_csv.with_suffix(".md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

@@ -48,22 +48,36 @@ pub enum DragLaw {
     /// T = 8π η_f a b² c Δω, with lengths in units of the mean area-equivalent radius
     /// R̄ = d̄/2: the printed force times 2a/R̄ and the printed torque times 2b/R̄.
     ChwangWu,
+    /// The same spheroid formulas with lengths in units of the mean minor semi-axis
+    /// b̄ = R̄/√α (the unit of a code that fixes b and sets a = αb): the printed force times
+    /// 2a/b̄ and the printed torque times 2b/b̄ (6 and 2 for the mean particle at α = 3; 2 and 2
+    /// for discs, as [`DragLaw::ChwangWu`]).
+    ChwangWuMinorAxis,
 }
 
 impl DragLaw {
-    /// Factor on the printed translational drag of a particle with major semi-axis `a` (d̄).
-    pub fn force_factor(self, a: f64) -> f64 {
+    /// The length unit of the spheroid formulas for particles of semi-axes `a`, `b` (d̄); the
+    /// aspect ratio α = a/b is the same for every particle.
+    fn unit(self, a: f64, b: f64) -> f64 {
         match self {
-            DragLaw::AsPrinted => 1.0,
-            DragLaw::ChwangWu => 2.0 * a / MEAN_RADIUS,
+            DragLaw::AsPrinted | DragLaw::ChwangWu => MEAN_RADIUS,
+            DragLaw::ChwangWuMinorAxis => MEAN_RADIUS / (a / b).sqrt(),
         }
     }
 
-    /// Factor on the printed rotational drag of a particle with minor semi-axis `b` (d̄).
-    pub fn torque_factor(self, b: f64) -> f64 {
+    /// Factor on the printed translational drag of a particle with semi-axes `a`, `b` (d̄).
+    pub fn force_factor(self, a: f64, b: f64) -> f64 {
         match self {
             DragLaw::AsPrinted => 1.0,
-            DragLaw::ChwangWu => 2.0 * b / MEAN_RADIUS,
+            _ => 2.0 * a / self.unit(a, b),
+        }
+    }
+
+    /// Factor on the printed rotational drag of a particle with semi-axes `a`, `b` (d̄).
+    pub fn torque_factor(self, a: f64, b: f64) -> f64 {
+        match self {
+            DragLaw::AsPrinted => 1.0,
+            _ => 2.0 * b / self.unit(a, b),
         }
     }
 }

@@ -23,20 +23,20 @@ use super::state::{Dof, LiveChange, Particle, Pose, SystemState, WallState, Wall
 /// 1/(4π η_f a b c_Mr) of every particle (semi-axes `a`, `b`).
 fn rotational_mobilities(derived: &Derived, law: DragLaw, a: &[f64], b: &[f64]) -> Vec<f64> {
     let mobility = Mobility::new(derived);
-    a.iter().zip(b).map(|(&a, &b)| mobility.rotational(a, b) / law.torque_factor(b)).collect()
+    a.iter().zip(b).map(|(&a, &b)| mobility.rotational(a, b) / law.torque_factor(a, b)).collect()
 }
 
 /// 1/(the drag law's force factor) of every particle: the factor on its printed mobility.
-fn translational_scales(law: DragLaw, a: &[f64]) -> Vec<f64> {
-    a.iter().map(|&a| 1.0 / law.force_factor(a)).collect()
+fn translational_scales(law: DragLaw, a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter().zip(b).map(|(&a, &b)| 1.0 / law.force_factor(a, b)).collect()
 }
 
 /// The top wall's drag in units of one printed particle drag 3π η_f c_fb: N_w, or the sum of
 /// the wall particles' force factors.
-fn top_wall_drag_factor(law: DragLaw, top_a: &[f64]) -> f64 {
+fn top_wall_drag_factor(law: DragLaw, top_a: &[f64], top_b: &[f64]) -> f64 {
     match law {
         DragLaw::AsPrinted => top_a.len() as f64,
-        _ => top_a.iter().map(|&a| law.force_factor(a)).sum(),
+        _ => top_a.iter().zip(top_b).map(|(&a, &b)| law.force_factor(a, b)).sum(),
     }
 }
 
@@ -122,8 +122,9 @@ impl System {
         let derived = Derived::new(&params);
         let law = params.drag_law;
         let rotational_mobility = rotational_mobilities(&derived, law, &a, &b);
-        let translational_scale = translational_scales(law, &a);
-        let top_wall_drag = top_wall_drag_factor(law, &a[n_mobile + n_bottom..]);
+        let translational_scale = translational_scales(law, &a, &b);
+        let top = n_mobile + n_bottom..;
+        let top_wall_drag = top_wall_drag_factor(law, &a[top.clone()], &b[top]);
         let mut system = System {
             model: Model {
                 params,
@@ -510,8 +511,9 @@ impl System {
         let law = state.params.drag_law;
         let discs = state.params.discs();
         let rotational_mobility = rotational_mobilities(&derived, law, &state.a, &state.b);
-        let translational_scale = translational_scales(law, &state.a);
-        let top_wall_drag = top_wall_drag_factor(law, &state.a[n_mobile + n_bottom..]);
+        let translational_scale = translational_scales(law, &state.a, &state.b);
+        let top = n_mobile + n_bottom..;
+        let top_wall_drag = top_wall_drag_factor(law, &state.a[top.clone()], &state.b[top]);
         // The displacement since the last rebuild decides the next rebuild.
         let mut d2 = 0.0_f64;
         for (k, (p, r)) in state.pose.iter().zip(state.ref_pos.iter()).enumerate() {

@@ -113,32 +113,44 @@ fn dragged_ellipse_moves_with_chwang_wu_mobility() {
 }
 
 #[test]
-fn the_chwang_wu_drag_law_scales_force_by_2a_and_torque_by_2b_over_the_mean_radius() {
+fn the_chwang_wu_drag_laws_scale_force_by_2a_and_torque_by_2b_over_their_length_unit() {
     // `model.drag = "chwang-wu"`: F = 6π η_f a c Δu and T = 8π η_f a b² c Δω with lengths in
-    // units of R̄ = d̄/2, i.e. the printed mobilities divided by 2a/R̄ = 4a and 2b/R̄ = 4b; the
-    // fluid's advection and the Jeffery coupling are ratios and do not change.
-    let alpha = 3.0;
+    // units of R̄ = d̄/2, i.e. the printed mobilities divided by 2a/R̄ = 4a and 2b/R̄ = 4b;
+    // `"chwang-wu-minor-axis"`: the same in units of the mean minor semi-axis b̄ = R̄/√α, i.e.
+    // divided by 2a/b̄ and 2b/b̄. The fluid's advection and the Jeffery coupling are ratios and
+    // do not change.
+    let alpha: f64 = 3.0;
     let (a, theta): (f64, f64) = (0.8, 0.3);
     let b = a / alpha;
-    let p = ModelParams { drag_law: DragLaw::ChwangWu, ..params(alpha, 1e3, 0.0, 0.1) };
-    let mut s = free_system(p.clone(), 20.0, &[ellipse(5.0, 1.0, theta, a, alpha)], Drive::None);
-    let drag = s.derived().drag;
-    let (e_x, e_y) = (theta.cos(), theta.sin());
-    let force = 0.7;
-    s.set_external_force(Some(vec![Dof { x: force * e_x, y: force * e_y, theta: 0.0 }])).unwrap();
-    let v = s.evaluated().velocities()[0];
-    let expect = force / (6.0 * PI * drag.c_fa * (a / 0.5));
-    assert!((v.x - expect * e_x).abs() < 1e-14 && (v.y - expect * e_y).abs() < 1e-14, "{v:?}");
-    s.set_external_force(Some(vec![Dof { x: 0.0, y: 0.0, theta: 0.2 }])).unwrap();
-    let v = s.evaluated().velocities()[0];
-    let expect = 0.2 / (8.0 * PI * (a / 0.5) * (b / 0.5).powi(2) * drag.c_mr) / 0.25;
-    assert!((v.theta - expect).abs() < 1e-13 * expect, "{} {expect}", v.theta);
-    // A free ellipse in shear still follows Jeffery's orbit (the coupling is a ratio).
-    let drive = Drive::Steady { viscous_number: 0.1 };
-    let mut s = free_system(p, 20.0, &[ellipse(5.0, 1.0, 0.0, a, alpha)], drive);
-    let omega = s.evaluated().velocities()[0].theta;
-    let jeffery = -(1.0 / (alpha * alpha + 1.0)) * 0.1;
-    assert!((omega - jeffery).abs() < 1e-14, "{omega} {jeffery}");
+    for (law, unit) in [(DragLaw::ChwangWu, 0.5), (DragLaw::ChwangWuMinorAxis, 0.5 / alpha.sqrt())]
+    {
+        let p = ModelParams { drag_law: law, ..params(alpha, 1e3, 0.0, 0.1) };
+        let mut s =
+            free_system(p.clone(), 20.0, &[ellipse(5.0, 1.0, theta, a, alpha)], Drive::None);
+        let drag = s.derived().drag;
+        let (e_x, e_y) = (theta.cos(), theta.sin());
+        let force = 0.7;
+        s.set_external_force(Some(vec![Dof { x: force * e_x, y: force * e_y, theta: 0.0 }]))
+            .unwrap();
+        let v = s.evaluated().velocities()[0];
+        // 6π η_f (a/unit) c_fa in the printed model's 2D units (η_f = 1).
+        let expect = force / (6.0 * PI * drag.c_fa * (a / unit));
+        assert!(
+            (v.x - expect * e_x).abs() < 1e-14 && (v.y - expect * e_y).abs() < 1e-14,
+            "{law:?}: {v:?}"
+        );
+        s.set_external_force(Some(vec![Dof { x: 0.0, y: 0.0, theta: 0.2 }])).unwrap();
+        let v = s.evaluated().velocities()[0];
+        // 8π η_f a b² c_Mr with a, b in the unit, times unit² for the 2D torque 4π η_f a b c_Mr.
+        let expect = 0.2 / (8.0 * PI * (a / unit) * (b / unit).powi(2) * drag.c_mr) / (unit * unit);
+        assert!((v.theta - expect).abs() < 1e-13 * expect, "{law:?}: {} {expect}", v.theta);
+        // A free ellipse in shear still follows Jeffery's orbit (the coupling is a ratio).
+        let drive = Drive::Steady { viscous_number: 0.1 };
+        let mut s = free_system(p, 20.0, &[ellipse(5.0, 1.0, 0.0, a, alpha)], drive);
+        let omega = s.evaluated().velocities()[0].theta;
+        let jeffery = -(1.0 / (alpha * alpha + 1.0)) * 0.1;
+        assert!((omega - jeffery).abs() < 1e-14, "{law:?}: {omega} {jeffery}");
+    }
 }
 
 #[test]
