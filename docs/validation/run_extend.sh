@@ -11,6 +11,8 @@ bin=${ARREST:-target/release/arrest}
 mu=$(grep -m1 '^friction = ' "$src/preset.toml" | awk '{print $3}')
 j=$(awk '/^\[drive\]/{d=1} d && /^viscous_number = /{print $3; exit}' "$src/preset.toml")
 n=$(awk '/^\[particles\]/{d=1} d && /^count = /{print $3; exit}' "$src/preset.toml")
+# The model's choices (drag law, fluid rotation) carry over.
+model=$(awk '/^\[model\]/{d=1; next} /^\[/{d=0} d && / = /{printf "--set model.%s=%s ", $1, $3}' "$src/preset.toml")
 if [ -f "$dst/checkpoint.bin" ]; then
   exec "$bin" run --resume "$dst" --threads 1 --quiet
 fi
@@ -19,5 +21,5 @@ rm -rf "$dst"
   --set run.strain="$strain" --set measure.steady_after=$(echo "$strain/2" | bc -l) \
   --set particles.count="$n" --set contact.stiffness=1e3 --set run.max_overlap=0.5 \
   --set run.max_gap_ratio=4 --set run.checkpoint_secs=120 --set preparation.kind=load \
-  --set "preparation.path=\"$src/state.bin\"" --out "$dst" --threads 1 --quiet
+  --set "preparation.path=\"$src/state.bin\"" $model --out "$dst" --threads 1 --quiet
 echo "done: $dst"

@@ -76,6 +76,10 @@ pub struct StageBuffers {
     pub contact: Vec<PairContact>,
     /// Warm starts for the next evaluation; `in_contact()` is the contact flag of this one.
     pub warm: Vec<PairWarmStart>,
+    /// The second stage's copy of the first stage's capped spring ξ0 and slip rate v_t0, for
+    /// the pairs in contact at both stages (the predictor ξ* = ξ0 + δt v_t0 computes them): the
+    /// commit reads them here instead of the first stage's contact and velocities again.
+    pub start: Vec<[f64; 2]>,
 }
 
 impl StageBuffers {
@@ -84,6 +88,7 @@ impl StageBuffers {
         self.force.resize(n, PairForce::default());
         self.contact.resize(n, PairContact::default());
         self.warm.resize(n, PairWarmStart::COLD);
+        self.start.resize(n, [0.0; 2]);
     }
 }
 
@@ -243,11 +248,14 @@ impl PairPass<'_> {
     }
 
     fn run_as<S: Shape, const FRICTION: bool>(&self, out: &mut StageBuffers) -> PassReport {
-        parallel::map_reduce3(
+        parallel::map_reduce4(
             &mut out.force,
             &mut out.contact,
             &mut out.warm,
-            |base, force, contact, warm| self.chunk::<S, FRICTION>(base, force, contact, warm),
+            &mut out.start,
+            |base, force, contact, warm, start| {
+                self.chunk::<S, FRICTION>(base, PairOut::new(force, contact, warm, start))
+            },
             PassReport::merge,
         )
         .unwrap_or_default()
@@ -255,20 +263,14 @@ impl PairPass<'_> {
 
     /// One thread's range of pairs. Ellipses take the AVX2 build of the same code when the
     /// processor has it (the results are identical: see [`lanes`](super::lanes)).
-    fn chunk<S: Shape, const FRICTION: bool>(
-        &self,
-        base: usize,
-        force: &mut [PairForce],
-        contact: &mut [PairContact],
-        warm_out: &mut [PairWarmStart],
-    ) -> PassReport {
+    fn chunk<S: Shape, const FRICTION: bool>(&self, base: usize, out: PairOut<'_>) -> PassReport {
         #[cfg(target_arch = "x86_64")]
         if S::BATCH_WARM && super::lanes::avx2() {
             // SAFETY: `avx2()` checked that this processor runs AVX2.
             #[allow(unsafe_code)]
-            return unsafe { self.chunk_avx2::<S, FRICTION>(base, force, contact, warm_out) };
+            return unsafe { self.chunk_avx2::<S, FRICTION>(base, out) };
         }
-        self.chunk_body::<S, FRICTION, false>(base, force, contact, warm_out)
+        self.chunk_body::<S, FRICTION, false>(base, out)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -276,11 +278,9 @@ impl PairPass<'_> {
     fn chunk_avx2<S: Shape, const FRICTION: bool>(
         &self,
         base: usize,
-        force: &mut [PairForce],
-        contact: &mut [PairContact],
-        warm_out: &mut [PairWarmStart],
+        out: PairOut<'_>,
     ) -> PassReport {
-        self.chunk_body::<S, FRICTION, true>(base, force, contact, warm_out)
+        self.chunk_body::<S, FRICTION, true>(base, out)
     }
 
     /// The pairs of a range in blocks of [`BLOCK`]: each pair is classified in order (far apart,
@@ -291,13 +291,9 @@ impl PairPass<'_> {
     fn chunk_body<S: Shape, const FRICTION: bool, const AVX2: bool>(
         &self,
         base: usize,
-        force: &mut [PairForce],
-        contact: &mut [PairContact],
-        warm_out: &mut [PairWarmStart],
+        mut out: PairOut<'_>,
     ) -> PassReport {
-        let cap_per_overlap = self.friction * self.normal_stiffness / self.tangential_stiffness;
-        let mut out =
-            PairOut { force, contact, warm_out, report: PassReport::default(), cap_per_overlap };
+        out.cap_per_overlap = self.friction * self.normal_stiffness / self.tangential_stiffness;
         let mut queue = [0_u32; BLOCK];
         let mut queue_rx = [0.0_f64; BLOCK];
         let mut queue_ry = [0.0_f64; BLOCK];
@@ -409,7 +405,9 @@ impl PairPass<'_> {
                 SpringInput::Predicted { stage0, velocity, dt } => {
                     if stage0.warm[k].in_contact() {
                         let c0 = &stage0.contact[k];
-                        c0.spring + dt * slip_rate(c0, &velocity[i], &velocity[j])
+                        let slip0 = slip_rate(c0, &velocity[i], &velocity[j]);
+                        out.start[off] = [c0.spring, slip0];
+                        c0.spring + dt * slip0
                     } else {
                         // New at this stage: stretched since it began, at the first stage's
                         // velocities.
@@ -449,9 +447,46 @@ struct PairOut<'o> {
     force: &'o mut [PairForce],
     contact: &'o mut [PairContact],
     warm_out: &'o mut [PairWarmStart],
+    start: &'o mut [[f64; 2]],
     report: PassReport,
     /// μp k_n/k_t: the cap on |ξ| per unit overlap.
     cap_per_overlap: f64,
+}
+
+impl<'o> PairOut<'o> {
+    fn new(
+        force: &'o mut [PairForce],
+        contact: &'o mut [PairContact],
+        warm_out: &'o mut [PairWarmStart],
+        start: &'o mut [[f64; 2]],
+    ) -> Self {
+        PairOut {
+            force,
+            contact,
+            warm_out,
+            start,
+            report: PassReport::default(),
+            cap_per_overlap: 0.0,
+        }
+    }
+}
+
+/// ξ0 and v_t0 of pair k (particles i, j) from the first stage's contact; (0, 0) for a pair not
+/// in contact there.
+#[inline(always)]
+fn first_stage_spring(
+    stage0: &StageBuffers,
+    velocity0: &[Dof],
+    k: usize,
+    i: usize,
+    j: usize,
+) -> (f64, f64) {
+    if stage0.warm[k].in_contact() {
+        let c = &stage0.contact[k];
+        (c.spring, slip_rate(c, &velocity0[i], &velocity0[j]))
+    } else {
+        (0.0, 0.0)
+    }
 }
 
 /// End-of-step springs: ξ_{n+1} = ξ0 + δt (v_t0 + v_t1)/2 (Heun, `stage1` given) or ξ0 + δt v_t0
@@ -472,24 +507,28 @@ pub fn commit_springs(
             let k = base + off;
             let i = pairs.i[k] as usize;
             let j = pairs.j[k] as usize;
-            let (xi0, vt0) = if stage0.warm[k].in_contact() {
-                let c = &stage0.contact[k];
-                (c.spring, slip_rate(c, &velocity0[i], &velocity0[j]))
-            } else {
-                (0.0, 0.0)
-            };
+            let in_contact0 = stage0.warm[k].in_contact();
+            let start = || first_stage_spring(stage0, velocity0, k, i, j);
             *xi = match stage1 {
-                None => xi0 + dt * vt0,
+                None => {
+                    let (xi0, vt0) = start();
+                    xi0 + dt * vt0
+                }
                 Some((s1, v1)) if s1.warm[k].in_contact() => {
                     let c1 = &s1.contact[k];
                     let vt1 = slip_rate(c1, &v1[i], &v1[j]);
-                    if stage0.warm[k].in_contact() {
+                    if in_contact0 {
+                        // The predictor's ξ0, v_t0 (the same values as `start()`).
+                        let [xi0, vt0] = s1.start[k];
                         xi0 + 0.5 * dt * (vt0 + vt1)
                     } else {
                         contact_age(c1.overlap, approach_rate(c1, &v1[i], &v1[j]), dt) * vt1
                     }
                 }
-                Some(_) => xi0 + 0.5 * dt * vt0,
+                Some(_) => {
+                    let (xi0, vt0) = start();
+                    xi0 + 0.5 * dt * vt0
+                }
             };
         }
     });
