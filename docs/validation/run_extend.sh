@@ -3,7 +3,8 @@
 # (docs/VALIDATION.md §2): a new run in DST loaded from SRC/state.bin with SRC's friction and J,
 # so that a run still dilating at its end can reach its steady state.
 # SRC's particle count is kept (300 for run_curves.sh, 100 for the J = 10⁻³ runs).
-# Usage: run_extend.sh SRC DST STRAIN   (ARREST=path/to/arrest)
+# Usage: run_extend.sh SRC DST STRAIN   (ARREST=path/to/arrest; EXTRA="--set key=value ..." is
+#        applied last, e.g. to continue SRC's state under another model or J)
 set -euo pipefail
 src=$1; dst=$2; strain=$3
 bin=${ARREST:-target/release/arrest}
@@ -21,5 +22,5 @@ rm -rf "$dst"
   --set run.strain="$strain" --set measure.steady_after=$(echo "$strain/2" | bc -l) \
   --set particles.count="$n" --set contact.stiffness=1e3 --set run.max_overlap=0.5 \
   --set run.max_gap_ratio=4 --set run.checkpoint_secs=120 --set preparation.kind=load \
-  --set "preparation.path=\"$src/state.bin\"" $model --out "$dst" --threads 1 --quiet
+  --set "preparation.path=\"$src/state.bin\"" $model ${EXTRA:-} --out "$dst" --threads 1 --quiet
 echo "done: $dst"

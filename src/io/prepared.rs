@@ -37,7 +37,13 @@ pub fn prepare(
                 target.aspect_ratio
             );
         }
-        let mut system = System::from_state(file.state)?;
+        // The configuration is continued under the preset's model: a state saved under one
+        // drag law or fluid rotation may be sheared on under another (docs/MODEL-NOTES.md,
+        // "The J scale"), and the mobilities are derived from the preset's choice.
+        let mut state = file.state;
+        state.params.drag_law = target.drag_law;
+        state.params.fluid_rotation = target.fluid_rotation;
+        let mut system = System::from_state(state)?;
         system.set_params(target)?;
         system.set_drive(crate::core::Drive::None)?;
         system.reset_clock();

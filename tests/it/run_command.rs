@@ -530,3 +530,48 @@ fn a_presheared_preparation_records_the_strain_it_sheared() {
     assert!((strain - 1.5).abs() <= per_step + 1e-12, "fixed strain {strain} vs 1.5");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_loaded_state_is_sheared_on_under_the_presets_drag_law() {
+    // preparation.kind = "load" continues a saved configuration under the preset's model, even
+    // one whose drag law differs from the run that saved it (docs/MODEL-NOTES.md, "The J
+    // scale"): the start is the same configuration (φ, Z of the first sample agree), the
+    // stronger drag then gives another trajectory, and the preset records the law it ran.
+    let dir = scratch("load-drag-law");
+    let cache = dir.join("cache");
+    let src = dir.join("src");
+    run_quick(&src, &cache);
+    let state = format!("preparation.path={:?}", src.join("state.bin").to_str().unwrap());
+    let load = |name: &str, drag: &str| -> Vec<Vec<f64>> {
+        let out = dir.join(name);
+        let mut args = vec!["run", "quick", "--out", out.to_str().unwrap(), "--quiet"];
+        args.extend(["--threads", "1", "--set", "preparation.kind=load", "--set", &state]);
+        let law = format!("model.drag={drag:?}");
+        args.extend(["--set", "run.strain=0.2", "--set", &law]);
+        run_ok(&args);
+        let preset = std::fs::read_to_string(out.join("preset.toml")).unwrap();
+        // The default law is not written out.
+        let recorded = preset.contains(&format!("drag = {drag:?}"));
+        assert_eq!(recorded, drag != "as-printed", "{preset}");
+        let text = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let cols: Vec<usize> = ["packing_fraction", "contact_number", "wall_gap"]
+            .iter()
+            .map(|c| header.iter().position(|h| h == c).expect(c))
+            .collect();
+        lines
+            .map(|l| {
+                let v: Vec<&str> = l.split(',').collect();
+                cols.iter().map(|&c| v[c].parse().unwrap()).collect()
+            })
+            .collect()
+    };
+    let printed = load("as-printed", "as-printed");
+    let minor = load("minor-axis", "chwang-wu-minor-axis");
+    assert_eq!(printed.len(), minor.len());
+    assert_eq!(printed[0][..2], minor[0][..2], "the same start configuration");
+    let last = printed.len() - 1;
+    assert_ne!(printed[last], minor[last], "the drag law must change the trajectory");
+    std::fs::remove_dir_all(&dir).ok();
+}
