@@ -494,6 +494,10 @@ fn first_stage_spring(
 /// second stage gets ξ = τ v_t1 with τ its estimated age ([`contact_age`]), so that the spring
 /// is second order in δt. A pair in contact at neither stage ends with ξ = 0: the spring is
 /// deleted when the contact has opened.
+///
+/// `stage1` must come from a pass with [`SpringInput::Predicted`] from `stage0` and `velocity0`
+/// (the Heun step's second stage): its [`StageBuffers::start`] holds their ξ0 and v_t0 for the
+/// pairs in contact at both stages, which are read from there.
 pub fn commit_springs(
     springs: &mut [f64],
     pairs: &PairList,
