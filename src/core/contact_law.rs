@@ -248,13 +248,22 @@ impl PairPass<'_> {
     }
 
     fn run_as<S: Shape, const FRICTION: bool>(&self, out: &mut StageBuffers) -> PassReport {
+        let cap_per_overlap = self.friction * self.normal_stiffness / self.tangential_stiffness;
         parallel::map_reduce4(
             &mut out.force,
             &mut out.contact,
             &mut out.warm,
             &mut out.start,
-            |base, force, contact, warm, start| {
-                self.chunk::<S, FRICTION>(base, PairOut::new(force, contact, warm, start))
+            |base, force, contact, warm_out, start| {
+                let out = PairOut {
+                    force,
+                    contact,
+                    warm_out,
+                    start,
+                    report: PassReport::default(),
+                    cap_per_overlap,
+                };
+                self.chunk::<S, FRICTION>(base, out)
             },
             PassReport::merge,
         )
@@ -293,7 +302,6 @@ impl PairPass<'_> {
         base: usize,
         mut out: PairOut<'_>,
     ) -> PassReport {
-        out.cap_per_overlap = self.friction * self.normal_stiffness / self.tangential_stiffness;
         let mut queue = [0_u32; BLOCK];
         let mut queue_rx = [0.0_f64; BLOCK];
         let mut queue_ry = [0.0_f64; BLOCK];
@@ -453,35 +461,18 @@ struct PairOut<'o> {
     cap_per_overlap: f64,
 }
 
-impl<'o> PairOut<'o> {
-    fn new(
-        force: &'o mut [PairForce],
-        contact: &'o mut [PairContact],
-        warm_out: &'o mut [PairWarmStart],
-        start: &'o mut [[f64; 2]],
-    ) -> Self {
-        PairOut {
-            force,
-            contact,
-            warm_out,
-            start,
-            report: PassReport::default(),
-            cap_per_overlap: 0.0,
-        }
-    }
-}
-
 /// ξ0 and v_t0 of pair k (particles i, j) from the first stage's contact; (0, 0) for a pair not
-/// in contact there.
+/// in contact there (`in_contact0`, its warm start's flag).
 #[inline(always)]
 fn first_stage_spring(
+    in_contact0: bool,
     stage0: &StageBuffers,
     velocity0: &[Dof],
     k: usize,
     i: usize,
     j: usize,
 ) -> (f64, f64) {
-    if stage0.warm[k].in_contact() {
+    if in_contact0 {
         let c = &stage0.contact[k];
         (c.spring, slip_rate(c, &velocity0[i], &velocity0[j]))
     } else {
@@ -512,7 +503,7 @@ pub fn commit_springs(
             let i = pairs.i[k] as usize;
             let j = pairs.j[k] as usize;
             let in_contact0 = stage0.warm[k].in_contact();
-            let start = || first_stage_spring(stage0, velocity0, k, i, j);
+            let start = || first_stage_spring(in_contact0, stage0, velocity0, k, i, j);
             *xi = match stage1 {
                 None => {
                     let (xi0, vt0) = start();

@@ -56,29 +56,27 @@ pub enum DragLaw {
 }
 
 impl DragLaw {
-    /// The length unit of the spheroid formulas for particles of semi-axes `a`, `b` (d̄); the
-    /// aspect ratio α = a/b is the same for every particle.
-    fn unit(self, a: f64, b: f64) -> f64 {
+    /// The length unit (d̄) of the spheroid formulas for particles of semi-axes `a`, `b` (d̄;
+    /// α = a/b is the same for every particle); none for the printed formulas, which have no
+    /// length.
+    fn unit(self, a: f64, b: f64) -> Option<f64> {
         match self {
-            DragLaw::AsPrinted | DragLaw::ChwangWu => MEAN_RADIUS,
-            DragLaw::ChwangWuMinorAxis => MEAN_RADIUS / (a / b).sqrt(),
+            DragLaw::AsPrinted => None,
+            DragLaw::ChwangWu => Some(MEAN_RADIUS),
+            DragLaw::ChwangWuMinorAxis => Some(MEAN_RADIUS / (a / b).sqrt()),
         }
     }
 
-    /// Factor on the printed translational drag of a particle with semi-axes `a`, `b` (d̄).
+    /// Factor on the printed translational drag of a particle with semi-axes `a`, `b` (d̄):
+    /// 2a/unit, or 1 as printed.
     pub fn force_factor(self, a: f64, b: f64) -> f64 {
-        match self {
-            DragLaw::AsPrinted => 1.0,
-            _ => 2.0 * a / self.unit(a, b),
-        }
+        self.unit(a, b).map_or(1.0, |unit| 2.0 * a / unit)
     }
 
-    /// Factor on the printed rotational drag of a particle with semi-axes `a`, `b` (d̄).
+    /// Factor on the printed rotational drag of a particle with semi-axes `a`, `b` (d̄):
+    /// 2b/unit, or 1 as printed.
     pub fn torque_factor(self, a: f64, b: f64) -> f64 {
-        match self {
-            DragLaw::AsPrinted => 1.0,
-            _ => 2.0 * b / self.unit(a, b),
-        }
+        self.unit(a, b).map_or(1.0, |unit| 2.0 * b / unit)
     }
 }
 

@@ -19,24 +19,33 @@ use super::motion::{self, Mobility, body_of};
 use super::params::{Derived, DragLaw, ModelParams};
 use super::pipeline::{self, StepBuffers, StepCounters};
 use super::state::{Dof, LiveChange, Particle, Pose, SystemState, WallState, WallsSpec};
+use std::ops::Range;
 
-/// 1/(4π η_f a b c_Mr) of every particle (semi-axes `a`, `b`).
-fn rotational_mobilities(derived: &Derived, law: DragLaw, a: &[f64], b: &[f64]) -> Vec<f64> {
-    let mobility = Mobility::new(derived);
-    a.iter().zip(b).map(|(&a, &b)| mobility.rotational(a, b) / law.torque_factor(a, b)).collect()
+/// The drag law's per-particle mobilities: 1/(4π η_f a b c_Mr) over the torque factor, the
+/// factor 1/(force factor) on each printed translational mobility, and the top wall's drag in
+/// units of one printed particle drag 3π η_f c_fb (the sum of its particles' force factors: N_w
+/// as printed). `top` indexes the top wall's particles.
+struct DragScales {
+    rotational_mobility: Vec<f64>,
+    translational_scale: Vec<f64>,
+    top_wall_drag: f64,
 }
 
-/// 1/(the drag law's force factor) of every particle: the factor on its printed mobility.
-fn translational_scales(law: DragLaw, a: &[f64], b: &[f64]) -> Vec<f64> {
-    a.iter().zip(b).map(|(&a, &b)| 1.0 / law.force_factor(a, b)).collect()
-}
-
-/// The top wall's drag in units of one printed particle drag 3π η_f c_fb: N_w, or the sum of
-/// the wall particles' force factors.
-fn top_wall_drag_factor(law: DragLaw, top_a: &[f64], top_b: &[f64]) -> f64 {
-    match law {
-        DragLaw::AsPrinted => top_a.len() as f64,
-        _ => top_a.iter().zip(top_b).map(|(&a, &b)| law.force_factor(a, b)).sum(),
+impl DragScales {
+    fn new(derived: &Derived, law: DragLaw, a: &[f64], b: &[f64], top: Range<usize>) -> Self {
+        let mobility = Mobility::new(derived);
+        let ab = || a.iter().zip(b).map(|(&a, &b)| (a, b));
+        DragScales {
+            rotational_mobility: ab()
+                .map(|(a, b)| mobility.rotational(a, b) / law.torque_factor(a, b))
+                .collect(),
+            translational_scale: ab().map(|(a, b)| 1.0 / law.force_factor(a, b)).collect(),
+            top_wall_drag: ab()
+                .skip(top.start)
+                .take(top.len())
+                .map(|(a, b)| law.force_factor(a, b))
+                .sum(),
+        }
     }
 }
 
@@ -121,10 +130,8 @@ impl System {
         let nw = wall_base_x.len();
         let derived = Derived::new(&params);
         let law = params.drag_law;
-        let rotational_mobility = rotational_mobilities(&derived, law, &a, &b);
-        let translational_scale = translational_scales(law, &a, &b);
-        let top = n_mobile + n_bottom..;
-        let top_wall_drag = top_wall_drag_factor(law, &a[top.clone()], &b[top]);
+        let DragScales { rotational_mobility, translational_scale, top_wall_drag } =
+            DragScales::new(&derived, law, &a, &b, n_mobile + n_bottom..a.len());
         let mut system = System {
             model: Model {
                 params,
@@ -510,10 +517,8 @@ impl System {
         let derived = Derived::new(&state.params);
         let law = state.params.drag_law;
         let discs = state.params.discs();
-        let rotational_mobility = rotational_mobilities(&derived, law, &state.a, &state.b);
-        let translational_scale = translational_scales(law, &state.a, &state.b);
-        let top = n_mobile + n_bottom..;
-        let top_wall_drag = top_wall_drag_factor(law, &state.a[top.clone()], &state.b[top]);
+        let DragScales { rotational_mobility, translational_scale, top_wall_drag } =
+            DragScales::new(&derived, law, &state.a, &state.b, n_mobile + n_bottom..state.a.len());
         // The displacement since the last rebuild decides the next rebuild.
         let mut d2 = 0.0_f64;
         for (k, (p, r)) in state.pose.iter().zip(state.ref_pos.iter()).enumerate() {
