@@ -14,7 +14,11 @@ second half agree within 2 standard errors (block-averaged): no drift beyond the
 the mean σ_yy/P within 0.1 of 1 (a column still creeping open holds σ_yy above P by its drag). Only finished runs (with summary.json)
 are analysed. A run with no such s0 is "not steady" and is reported but not fitted.
 
-Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG   (needs numpy, scipy, matplotlib)
+Usage: steady_curves.py RUNS_DIR OUT_CSV OUT_PNG [--drag LAW [--compare FITS_JSON --shift S]]
+(needs numpy, scipy, matplotlib). By default the runs of the default model (`model.drag =
+"as-printed"`, vorticity rotation) are fitted; `--drag chwang-wu-minor-axis` fits that drag law's
+runs instead, and `--compare` draws the laws of FITS_JSON taken at S·J beside them (dashed: the
+prediction "this model at J is the other one at S·J", docs/MODEL-NOTES.md "The J scale").
 """
 import csv
 import gzip
@@ -160,16 +164,25 @@ def by_viscous_number(rows, key):
     return out
 
 
+def option(name, default=None):
+    if name in sys.argv:
+        return sys.argv[sys.argv.index(name) + 1]
+    return default
+
+
 def main():
     runs_dir, out_csv, out_png = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
+    drag = option("--drag", "as-printed")
+    compare, shift = option("--compare"), float(option("--shift", "1"))
     runs = [d for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
-    # The laws are of the default model; runs of another one (run_draglaw.sh's Chwang–Wu test,
-    # docs/MODEL-NOTES.md "The J scale"; the literal fluid rotation, "The sign of the fluid's
-    # rotation") are a different model, not a point of it.
+    # The laws are of one model; runs of another one (another drag law, docs/MODEL-NOTES.md
+    # "The J scale"; the literal fluid rotation, "The sign of the fluid's rotation") are a
+    # different model, not a point of it.
     def other_model(d):
         text = (d / "preset.toml").read_text()
-        return (('drag = "' in text and 'drag = "as-printed"' not in text)
-                or ('fluid_rotation = "' in text and 'fluid_rotation = "vorticity"' not in text))
+        law = text.split('drag = "')[1].split('"')[0] if 'drag = "' in text else "as-printed"
+        return law != drag or ('fluid_rotation = "' in text
+                               and 'fluid_rotation = "vorticity"' not in text)
     other = [d for d in runs if other_model(d)]
     for d in other:
         print(f"skipped {d.name}: another model")
@@ -189,6 +202,7 @@ def main():
               ("mu_xy", "plus", "μ (τ = −σ_xy)")]
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
     fits = {}
+    reference = json.loads(Path(compare).read_text()) if compare else {}
     for ax, (key, form, label) in zip(axes, panels):
         for mu, colour in ((0.4, "C3"), (0.0, "C0")):
             small = [r for r in rows if r["friction"] == mu and r["N"] != 300 and r["steady"]]
@@ -216,11 +230,20 @@ def main():
                     jj = np.logspace(np.log10(min(r["J"] for r in points)),
                                      np.log10(max(r["J"] for r in points)), 100)
                     ax.plot(jj, f(jj, *p), "-", color=colour, lw=1)
+            law = reference.get(f"{key}, μp = {mu:g}")
+            if law and points:
+                jj = np.logspace(np.log10(min(r["J"] for r in points)),
+                                 np.log10(max(r["J"] for r in points)), 100)
+                c, a, n = law["c"][0], law["a"][0], law["n"][0]
+                y = c - a * (shift * jj) ** (1 / n) if form == "minus" else c + a * (shift * jj) ** n
+                ax.plot(jj, y, "--", color=colour, lw=1,
+                        label=f"μp = {mu}: {Path(compare).stem} at {shift:g} J")
         ax.set_xscale("log")
         ax.set_xlabel("J")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=7)
-    fig.suptitle("steady shear, N = 300, k_n/P = 10³ (docs/validation/run_curves.sh)")
+    fig.suptitle(f"steady shear, model.drag = {drag}, N = 300, k_n/P = 10³ "
+                 "(docs/validation/run_curves.sh)")
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
     (out_csv.with_suffix(".fits.json")).write_text(json.dumps(fits, indent=1))

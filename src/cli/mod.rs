@@ -62,7 +62,8 @@ pub enum Command {
 /// The preparation-cache options every preparing command shares.
 #[derive(Debug, clap::Args)]
 pub struct CacheArgs {
-    /// Directory caching prepared packings (reused by presets with the same preparation).
+    /// Directory caching prepared packings (reused by presets with the same preparation, built
+    /// from the same git revision).
     #[arg(long, default_value = ".arrest-cache")]
     pub cache: std::path::PathBuf,
     /// Do not use or fill the preparation cache.

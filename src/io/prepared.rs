@@ -1,6 +1,9 @@
 //! The cache of prepared states: a preset's starting state (random or pre-sheared packing from
 //! [`core::preparation`](crate::core::preparation), or a loaded state file), stored under the hash
 //! of what determines it, so a second run or viewer scene of the same preparation starts at once.
+//! The key includes the git revision of the binary: a packing prepared by other code is not
+//! reused, because the preparation's long, chaotic shear amplifies any change of the arithmetic
+//! (docs/PAPER.md, "paper-lite-fig3": a stale entry gave results its own commit did not reproduce).
 
 use crate::core::System;
 use crate::core::hash::fnv1a;
@@ -81,20 +84,47 @@ pub fn prepare(
     Ok((system, Some(record)))
 }
 
-/// The hash ([`fnv1a`]) of the parts of a preset that determine its preparation.
+/// The git revision `build.rs` found (empty outside a checkout; then the crate version stands
+/// in for it in the cache key).
+pub const GIT_REVISION: &str = env!("ARREST_GIT_REVISION");
+
+/// The hash ([`fnv1a`]) of the parts of a preset that determine its preparation, and of the
+/// code that prepares it.
 fn cache_key(preset: &Preset) -> u64 {
-    let mut key = json!({
+    let code = if GIT_REVISION.is_empty() { env!("CARGO_PKG_VERSION") } else { GIT_REVISION };
+    cache_key_for(preset, code)
+}
+
+/// [`cache_key`] for the code revision `code`.
+fn cache_key_for(preset: &Preset, code: &str) -> u64 {
+    let key = json!({
+        "code": code,
         "version": state_file::VERSION,
         "seed": preset.seed,
         "particles": preset.particles,
         "contact": preset.contact,
         "integrator": preset.integrator,
         "preparation": preset.preparation,
+        "model": preset.model,
     });
-    // Only a non-default model changes the key, so existing caches stay valid.
-    if !preset.model.is_default() {
-        key["model"] = json!(preset.model);
-    }
     let text = key.to_string();
     fnv1a(text.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cache_key_changes_with_the_code_revision_and_the_preparation() {
+        let text = crate::scene::builtin::builtin("demo").unwrap();
+        let preset = Preset::parse(text).unwrap();
+        let key = cache_key_for(&preset, "0123abc");
+        assert_eq!(key, cache_key_for(&preset, "0123abc"));
+        assert_ne!(key, cache_key_for(&preset, "4567def"), "another revision reused the entry");
+        let mut other = preset.clone();
+        other.seed += 1;
+        assert_ne!(key, cache_key_for(&other, "0123abc"));
+        assert_eq!(cache_key(&preset), cache_key(&preset));
+    }
 }

@@ -120,8 +120,7 @@ pub struct Manifest {
     pub slurm_jobs: Vec<String>,
 }
 
-/// The git revision `build.rs` found (empty outside a checkout).
-pub const GIT_REVISION: &str = env!("ARREST_GIT_REVISION");
+pub use crate::io::prepared::GIT_REVISION;
 
 impl Manifest {
     /// Path of the manifest in `dir`.
