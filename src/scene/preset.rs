@@ -102,13 +102,6 @@ pub struct ModelSection {
     pub fluid_rotation: FluidRotation,
 }
 
-impl ModelSection {
-    /// Whether every choice is MODEL.md's reading (then the section is not written out).
-    pub fn is_default(&self) -> bool {
-        *self == ModelSection::default()
-    }
-}
-
 /// `[contact]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -366,8 +359,9 @@ pub struct Preset {
     /// Particles.
     #[serde(default)]
     pub particles: ParticlesSection,
-    /// Model choices where the paper is ambiguous (docs/MODEL-NOTES.md).
-    #[serde(default, skip_serializing_if = "ModelSection::is_default")]
+    /// Model choices where the paper is ambiguous (docs/MODEL-NOTES.md). Always written out, so
+    /// that a recorded preset names the model it ran whatever the default of the binary.
+    #[serde(default)]
     pub model: ModelSection,
     /// Contact law.
     #[serde(default)]

@@ -550,9 +550,8 @@ fn a_loaded_state_is_sheared_on_under_the_presets_drag_law() {
         args.extend(["--set", "run.strain=0.2", "--set", &law]);
         run_ok(&args);
         let preset = std::fs::read_to_string(out.join("preset.toml")).unwrap();
-        // The default law is not written out.
-        let recorded = preset.contains(&format!("drag = {drag:?}"));
-        assert_eq!(recorded, drag != "as-printed", "{preset}");
+        // Every law is written out, the default too, so a record names its model.
+        assert!(preset.contains(&format!("drag = {drag:?}")), "{preset}");
         let text = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
         let mut lines = text.lines();
         let header: Vec<&str> = lines.next().unwrap().split(',').collect();
