@@ -56,6 +56,12 @@ pub enum DragLaw {
 }
 
 impl DragLaw {
+    /// The law of a saved state that names none: written before the choice existed, under the
+    /// printed formulas (not [`Default`], so that changing the default keeps old files' law).
+    pub fn unnamed() -> DragLaw {
+        DragLaw::AsPrinted
+    }
+
     /// The length unit (d̄) of the spheroid formulas for particles of semi-axes `a`, `b` (d̄;
     /// α = a/b is the same for every particle); none for the printed formulas, which have no
     /// length.
@@ -131,7 +137,7 @@ pub struct ModelParams {
     /// wall while dilute).
     pub wall_drag_scale: f64,
     /// How drag and torque depend on particle size.
-    #[serde(default)]
+    #[serde(default = "DragLaw::unnamed")]
     pub drag_law: DragLaw,
     /// Which way the fluid's rotation turns.
     #[serde(default)]
