@@ -181,6 +181,18 @@ impl System {
         &self.model.derived
     }
 
+    /// f̄, the mean over the mobile particles of the drag law's factor on the printed
+    /// translational drag (exactly 1 as printed; 2α = 6 for `chwang-wu-minor-axis` at α = 3): a
+    /// contact relaxes in f̄ t0 rather than t0, so times meant as "a number of relaxation times"
+    /// scale with it.
+    pub fn mean_drag_factor(&self) -> f64 {
+        let scale = &self.model.translational_scale[..self.model.n_mobile];
+        if scale.is_empty() {
+            return 1.0;
+        }
+        scale.iter().map(|s| 1.0 / s).sum::<f64>() / scale.len() as f64
+    }
+
     /// Periodic length L_x.
     pub fn lx(&self) -> f64 {
         self.model.lx

@@ -119,3 +119,35 @@ fn steady_shear_stress_balances_the_wall_forces() {
     assert!(bottom > tau_xy, "wall {bottom} ≤ bulk {tau_xy}");
     assert!(drag.abs() > 0.02 * bottom.abs(), "drag below the mid line {drag} vs wall {bottom}");
 }
+
+#[test]
+fn a_random_preparation_compacts_within_its_caps_under_every_drag_law() {
+    // The schedule's caps and settling tests are in the drag law's own time f̄ t0
+    // (core::preparation). With caps in t0, the demo's caps (compression 2×10⁴ t0, stages
+    // 5×10³) left the minor-axis law's packing (f̄ = 6) uncompacted: the compression stopped at
+    // its cap and the demo ran at φ ≈ 0.45.
+    use arrest::core::params::DragLaw;
+    use arrest::core::preparation::{self, PackingSpec, ScheduleOptions};
+    let spec = PackingSpec { count: 60, aspect_ratio: 3.0, polydispersity: 0.5, seed: 1 };
+    let opts = ScheduleOptions {
+        compression_max_time_t0: 2e4,
+        stage_max_time_t0: 5e3,
+        settle_max_time_t0: 5e3,
+        ..ScheduleOptions::default()
+    };
+    for law in [DragLaw::AsPrinted, DragLaw::ChwangWuMinorAxis] {
+        let target = arrest::core::ModelParams { drag_law: law, ..params(3.0, 1e3, 0.4, 0.1) };
+        let (mut s, record) =
+            preparation::prepare_random(&target, &spec, &opts, &mut |_| true).expect("preparation");
+        let compression = &record.stages[0];
+        assert!(compression.settled, "{law:?}: {} ended at its cap", compression.stage.label);
+        let w = Window::new(&s, 2.0);
+        let m = sample(s.evaluated(), &w, MeasureSet::ALL);
+        assert!(
+            m.packing_fraction > 0.7 && (m.stress.yy - 1.0).abs() < 0.1,
+            "{law:?}: φ = {}, σ_yy = {}",
+            m.packing_fraction,
+            m.stress.yy
+        );
+    }
+}

@@ -36,6 +36,9 @@ pub enum StopRule {
     /// When settled — |ẏ_w| t0/h and max |u| t0/d̄ below `tolerance` times the criteria of
     /// docs/MODEL.md (10⁻⁸, 10⁻⁶), with t0 that of the *target* stiffness, so that every stage is
     /// held to the same physical rates — or after `max_time_t0` (in units of the stage's t0).
+    /// Both t0 are taken in the drag law's own time, f̄ t0 ([`System::mean_drag_factor`]; f̄ = 1
+    /// as printed), so that a schedule does under a stronger drag what it does under the printed
+    /// one, only slower (exactly so for a uniform factor, which only rescales time).
     Settled {
         /// Cap, in units of t0 at the stage's stiffness.
         max_time_t0: f64,
@@ -329,7 +332,11 @@ pub fn run_schedule(
     progress: &mut dyn FnMut(&Progress) -> bool,
 ) -> Result<Vec<StageRecord>, CoreError> {
     let mut records = Vec::new();
-    let target_t0 = super::params::Derived::new(target).contact_time;
+    // The drag law's own time unit (docs/MODEL-NOTES.md, "The curve over J = 0.0027–1"): under
+    // a drag f̄ times the printed one a packing relaxes f̄ times slower, and the same force
+    // imbalance moves it f̄ times slower, so caps and velocity tests are in f̄ t0.
+    let drag_time = system.mean_drag_factor();
+    let target_t0 = super::params::Derived::new(target).contact_time * drag_time;
     for (index, stage) in stages.iter().enumerate() {
         let mut params = target.clone();
         params.stiffness = stage.stiffness;
@@ -337,7 +344,7 @@ pub fn run_schedule(
         params.wall_drag_scale = stage.wall_drag_scale;
         system.set_params(params)?;
         system.set_drive(stage.drive)?;
-        let t0 = system.derived().contact_time;
+        let t0 = system.derived().contact_time * drag_time;
         let start_time = system.time();
         let start_strain = system.accumulated_strain();
         let start_steps = system.steps();
