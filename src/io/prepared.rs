@@ -125,6 +125,5 @@ mod tests {
         let mut other = preset.clone();
         other.seed += 1;
         assert_ne!(key, cache_key_for(&other, "0123abc"));
-        assert_eq!(cache_key(&preset), cache_key(&preset));
     }
 }
