@@ -6,6 +6,9 @@
 # Needs the run_curves.sh runs at J = 0.2 in OUTDIR. Usage: run_continuation.sh OUTDIR
 # (ARREST=path/to/arrest, CACHE=dir). Interrupted runs continue from their checkpoints.
 set -euo pipefail
+# The drag law is $DRAG (default "as-printed", the law of the committed results; the project's
+# default since 2026-12-20 is "chwang-wu-minor-axis").
+drag=${DRAG:-as-printed}
 out=${1:-out/curves}
 bin=${ARREST:-target/release/arrest}
 strain=${STRAIN:-20}
@@ -24,7 +27,7 @@ for mu in 0.4 0.0; do
           --set drive.viscous_number=$j --set run.strain=$strain \
           --set measure.steady_after=$(echo "$strain/2" | bc -l) --set particles.count=300 \
           --set contact.stiffness=1e3 --set run.max_overlap=0.5 --set run.max_gap_ratio=4 \
-          --set run.checkpoint_secs=120 --set preparation.kind=load \
+          --set run.checkpoint_secs=120 --set preparation.kind=load --set model.drag=$drag \
           --set "preparation.path=\"$prev/state.bin\"" --out "$dir" --threads 1 --quiet
       fi
       echo "done: $dir"

@@ -9,6 +9,9 @@
 #        SPECS="J:strain J:strain ..." to run a subset, FRICTIONS="0.4 0.0" to run one friction,
 #        SEED=1; directories of N != 300 end in _N<count>, of SEED != 1 in _s<seed>)
 set -euo pipefail
+# The drag law is $DRAG (default "as-printed", the law of the committed results; the project's
+# default since 2026-12-20 is "chwang-wu-minor-axis").
+export DRAG=${DRAG:-as-printed}
 out=${1:-out/curves}
 mkdir -p "$out"
 bin=${ARREST:-target/release/arrest}
@@ -38,7 +41,7 @@ printf '%s\n' "${list[@]}" | xargs -P "$jobs" -I{} bash -c '
   args="steady-frictional-J0.1 --set particles.friction=$mu --set drive.viscous_number=$j
     --set run.strain=$strain --set measure.steady_after=$(echo "$strain/2" | bc -l)
     --set particles.count='"$n"' --set contact.stiffness=1e3 --set run.max_overlap=0.5
-    --set run.max_gap_ratio=4 --set run.checkpoint_secs=120 --set seed='"$seed"'"
+    --set run.max_gap_ratio=4 --set run.checkpoint_secs=120 --set seed='"$seed"' --set model.drag=$DRAG"
   if [ -f "$dir/checkpoint.bin" ] || [ -f "$dir/checkpoint.json" ]; then
     '"$bin"' run --resume "$dir" --threads 1 --quiet --cache "${CACHE:-.arrest-cache}" && echo "done: $dir"
   else

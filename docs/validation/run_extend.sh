@@ -14,6 +14,8 @@ j=$(awk '/^\[drive\]/{d=1} d && /^viscous_number = /{print $3; exit}' "$src/pres
 n=$(awk '/^\[particles\]/{d=1} d && /^count = /{print $3; exit}' "$src/preset.toml")
 # The model's choices (drag law, fluid rotation) carry over.
 model=$(awk '/^\[model\]/{d=1; next} /^\[/{d=0} d && / = /{printf "--set model.%s=%s ", $1, $3}' "$src/preset.toml")
+# A record without [model] predates the choice: it ran under the printed drag.
+case "$model" in *model.drag=*) ;; *) model="$model--set model.drag=as-printed" ;; esac
 if [ -f "$dst/checkpoint.bin" ]; then
   exec "$bin" run --resume "$dst" --threads 1 --quiet
 fi

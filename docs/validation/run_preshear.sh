@@ -7,6 +7,8 @@
 # strain taken is in summary.json's preparation stages.
 # Seeds other than 1 (SEEDS="2 3") run the two steady variants only, into *_seed<N>.
 # Usage: OUT=dir ARREST=path [SEEDS="1"] [MUS="0.0 0.4"] docs/validation/run_preshear.sh
+# The drag law is $DRAG (default "as-printed", the law of the committed results; the project's
+# default since 2026-12-20 is "chwang-wu-minor-axis").
 out=${OUT:-out/preshear}
 mkdir -p "$out"
 B=${ARREST:-target/release/arrest}
@@ -24,7 +26,7 @@ for mu in ${MUS:-0.0 0.4}; do
     /usr/bin/time -f "%e s" $B run fig1-frictional-presheared --set particles.count=300 \
       --set particles.friction=$mu --set contact.stiffness=3e3 \
       --set preparation.preshear_stiffness=$k $extra \
-      --set run.strain=0.01 --set measure.steady_after=0 --set seed=$seed --out $d --threads 1 --quiet --no-cache > $d.log 2>&1
+      --set run.strain=0.01 --set measure.steady_after=0 --set seed=$seed --set model.drag=${DRAG:-as-printed} --out $d --threads 1 --quiet --no-cache > $d.log 2>&1
     echo "$seed $mu $k $g rc=$? $(tail -1 $d.log)" >> "$out/results.txt"
   done
 done

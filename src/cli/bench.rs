@@ -12,6 +12,7 @@
 //! a prepared 1000-particle packing along the periodic x direction.
 
 use super::{UsageError, with_threads};
+use crate::core::params::DragLaw;
 use crate::core::preparation::{self, PackingSpec, ScheduleOptions};
 use crate::core::{Drive, ModelParams, System};
 use crate::io::state_file::{self, StateFile};
@@ -143,6 +144,10 @@ fn packing(args: &BenchArgs, n: usize, alpha: f64, mu: f64) -> Result<System> {
         aspect_ratio: alpha,
         friction: mu,
         stiffness: args.stiffness,
+        // The benchmark scenes stay those of every table in docs/BENCHMARKS.md (prepared under
+        // the printed drag, the default until 2026-12-20): the cost of a step does not depend
+        // on the drag law, which only scales precomputed mobilities.
+        drag_law: DragLaw::AsPrinted,
         ..ModelParams::default()
     };
     if n > 2 * REPLICATED_BASE && n.is_multiple_of(REPLICATED_BASE) {

@@ -41,8 +41,9 @@ impl Integrator {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum DragLaw {
-    /// As printed (docs/MODEL.md): F = 3π η_f c Δu, with no length, and T = 4π η_f a b c Δω.
-    #[default]
+    /// As printed: F = 3π η_f c Δu, with no length, and T = 4π η_f a b c Δω (the default until
+    /// 2026-12-20; the steady-shear laws it gives are those of the paper at a J 3.5–4 times
+    /// larger: docs/MODEL-NOTES.md, "The J scale").
     AsPrinted,
     /// Chwang–Wu's force and torque on a prolate spheroid, F = 6π η_f a c Δu and
     /// T = 8π η_f a b² c Δω, with lengths in units of the mean area-equivalent radius
@@ -51,7 +52,10 @@ pub enum DragLaw {
     /// The same spheroid formulas with lengths in units of the mean minor semi-axis
     /// b̄ = R̄/√α (the unit of a code that fixes b and sets a = αb): the printed force times
     /// 2a/b̄ and the printed torque times 2b/b̄ (6 and 2 for the mean particle at α = 3; 2 and 2
-    /// for discs, as [`DragLaw::ChwangWu`]).
+    /// for discs, as [`DragLaw::ChwangWu`]). The default (docs/MODEL.md): the one reading that
+    /// puts the steady-shear φ and Z where the paper's laws have them (docs/MODEL-NOTES.md,
+    /// "The default drag law").
+    #[default]
     ChwangWuMinorAxis,
 }
 
@@ -155,7 +159,7 @@ impl Default for ModelParams {
             dt_over_t0: 0.1,
             skin: 0.1,
             wall_drag_scale: 1.0,
-            drag_law: DragLaw::AsPrinted,
+            drag_law: DragLaw::ChwangWuMinorAxis,
             fluid_rotation: FluidRotation::Vorticity,
         }
     }

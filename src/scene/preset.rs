@@ -5,8 +5,8 @@
 //! description = "…"
 //! seed = 1
 //! [particles]    count, aspect_ratio, polydispersity, friction
-//! [model]        drag ("as-printed" | "chwang-wu" | "chwang-wu-minor-axis"): how drag and torque
-//!                depend on particle size;
+//! [model]        drag ("chwang-wu-minor-axis", the default | "as-printed" | "chwang-wu"): how
+//!                drag and torque depend on particle size;
 //!                fluid_rotation ("vorticity" | "as-printed"): the sign of ω_f
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
 //! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
@@ -95,8 +95,8 @@ impl Default for ParticlesSection {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelSection {
-    /// How drag and torque depend on particle size: "as-printed" (MODEL.md), "chwang-wu" or
-    /// "chwang-wu-minor-axis".
+    /// How drag and torque depend on particle size: "chwang-wu-minor-axis" (the default,
+    /// MODEL.md), "as-printed" (the paper's formulas without a length) or "chwang-wu".
     pub drag: DragLaw,
     /// Which way the fluid turns: "vorticity" (ω_f = −γ̇/2, MODEL.md) or "as-printed" (+γ̇/2).
     pub fluid_rotation: FluidRotation,

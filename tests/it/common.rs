@@ -5,6 +5,8 @@ use arrest::core::params::{DragLaw, FluidRotation};
 use arrest::core::{Drive, Integrator, ModelParams, Particle, System};
 
 /// Model parameters for analytic tests: aspect ratio α, stiffness k_n/P, friction μp, δt/t0.
+/// The drag is the printed one (no size dependence), so analytic answers carry no size factors;
+/// the tests of the default law name it.
 pub fn params(aspect_ratio: f64, stiffness: f64, friction: f64, dt_over_t0: f64) -> ModelParams {
     ModelParams {
         aspect_ratio,
