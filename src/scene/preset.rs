@@ -14,7 +14,9 @@
 //!                presheared_window, presheared_max_strain (the pre-shear runs until S2 and θ
 //!                stop drifting over the last window), presheared_strain (a fixed strain
 //!                instead, the first plan's rule), path, compression_stiffness,
-//!                preshear_stiffness (default: the target), compression_max_time,
+//!                preshear_stiffness (default: the target), resettle_stiffness (of the
+//!                settling after the pre-shear; default: the pre-shear's),
+//!                compression_max_time,
 //!                stage_max_time, settle_max_time (caps, in t0)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
@@ -169,6 +171,8 @@ pub struct PreparationSection {
     pub compression_stiffness: f64,
     /// k_n/P of the pre-shear stage; unset (the default), the target stiffness.
     pub preshear_stiffness: Option<f64>,
+    /// k_n/P of the settling after the pre-shear; unset (the default), the pre-shear's.
+    pub resettle_stiffness: Option<f64>,
     /// Cap of the dilute compression stage, in t0 (of its stiffness).
     pub compression_max_time: f64,
     /// Cap of each intermediate (soft) stage, in t0.
@@ -189,6 +193,7 @@ impl Default for PreparationSection {
             path: None,
             compression_stiffness: o.compression_stiffness,
             preshear_stiffness: None,
+            resettle_stiffness: None,
             compression_max_time: o.compression_max_time_t0,
             stage_max_time: o.stage_max_time_t0,
             settle_max_time: o.settle_max_time_t0,
@@ -489,6 +494,9 @@ impl Preset {
         if let Some(k) = q.preshear_stiffness {
             require(k > 0.0, "preparation.preshear_stiffness", k, "> 0")?;
         }
+        if let Some(k) = q.resettle_stiffness {
+            require(k > 0.0, "preparation.resettle_stiffness", k, "> 0")?;
+        }
         for (key, v) in [
             ("preparation.compression_max_time", q.compression_max_time),
             ("preparation.stage_max_time", q.stage_max_time),
@@ -618,6 +626,7 @@ impl Preset {
         ScheduleOptions {
             compression_stiffness: q.compression_stiffness,
             preshear_stiffness: q.preshear_stiffness.unwrap_or(f64::INFINITY),
+            resettle_stiffness: q.resettle_stiffness.unwrap_or(f64::INFINITY),
             compression_max_time_t0: q.compression_max_time,
             stage_max_time_t0: q.stage_max_time,
             settle_max_time_t0: q.settle_max_time,

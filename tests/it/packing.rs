@@ -151,3 +151,42 @@ fn a_random_preparation_compacts_within_its_caps_under_every_drag_law() {
         );
     }
 }
+
+#[test]
+fn the_demo_presheared_preparation_recompacts_within_its_caps_under_the_default_drag_law() {
+    // After the pre-shear stops, the sheared packing (φ ≈ 0.67 at J = 0.1 under the default
+    // law) recompacts against the drag of the whole column, a time set by that drag and P, not
+    // by the contacts. With the demo's first caps (5×10³ f̄ t0 per stage) it was still
+    // compacting when the oscillation began (σ_yy ≈ 0.5 P, φ creeping up by 0.03 over strain 8:
+    // docs/MODEL-NOTES.md, "The settling after the pre-shear"). The demo preset's schedule, on
+    // a smaller packing of the same scene, must settle there and carry the pressure.
+    use arrest::core::preparation::{self, PackingSpec, PreshearStop};
+    use arrest::scene::preset::Preset;
+    let text = arrest::scene::builtin::builtin("demo").expect("the demo preset");
+    let demo = Preset::from_toml(text, &[]).expect("the demo preset parses");
+    let spec = PackingSpec { count: 60, aspect_ratio: 3.0, polydispersity: 0.5, seed: 1 };
+    let target = demo.model_params();
+    let (mut s, record) = preparation::prepare_presheared(
+        &target,
+        &spec,
+        demo.preparation.presheared_viscous_number,
+        PreshearStop::Strain(2.0),
+        &demo.schedule(),
+        &mut |_| true,
+    )
+    .expect("preparation");
+    let resettle = record
+        .stages
+        .iter()
+        .find(|r| r.stage.label.starts_with("stop shear"))
+        .expect("a settling stage after the pre-shear");
+    assert!(resettle.settled, "{} ended at its cap", resettle.stage.label);
+    let w = Window::new(&s, 2.0);
+    let m = sample(s.evaluated(), &w, MeasureSet::ALL);
+    assert!(
+        m.packing_fraction > 0.7 && (m.stress.yy - 1.0).abs() < 0.15,
+        "φ = {}, σ_yy = {}",
+        m.packing_fraction,
+        m.stress.yy
+    );
+}

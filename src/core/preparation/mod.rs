@@ -202,6 +202,14 @@ pub struct ScheduleOptions {
     /// pre-shears at the target: a softer pre-shear leaves the arrested frictionless packing
     /// denser at the target, docs/MODEL-NOTES.md, "The pre-shear").
     pub preshear_stiffness: f64,
+    /// k_n/P of the settling after the pre-shear (the pre-shear's is used if it is softer; the
+    /// default, infinity, settles at the pre-shear's stiffness). A softer value takes the
+    /// compression's δt and cap, then ramps to the target: the recompaction is drag-limited, so
+    /// soft contacts (a longer t0) take fewer steps — but they leave a different packing (the
+    /// demo scene under the default drag law: φ 0.793 against 0.761 settled at the target, θ
+    /// 51° against 39°; docs/MODEL-NOTES.md, "The settling after the pre-shear"), so it is an
+    /// option, not the default.
+    pub resettle_stiffness: f64,
 }
 
 impl Default for ScheduleOptions {
@@ -215,6 +223,7 @@ impl Default for ScheduleOptions {
             settle_max_time_t0: 3e4,
             soft_tolerance: 0.1,
             preshear_stiffness: f64::INFINITY,
+            resettle_stiffness: f64::INFINITY,
         }
     }
 }
@@ -285,18 +294,21 @@ pub fn preshear_schedule(
         drive: Drive::Steady { viscous_number },
         stop: stop.rule(),
     }];
+    let resettle = opts.resettle_stiffness.min(k);
+    let (dt_over_t0, max_time_t0) = if resettle < k {
+        (opts.compression_dt_over_t0, opts.compression_max_time_t0)
+    } else {
+        (target.dt_over_t0, opts.stage_max_time_t0)
+    };
     stages.push(ScheduleStage {
-        label: format!("stop shear, settle at k_n/P = {k:.3e}"),
-        stiffness: k,
-        dt_over_t0: target.dt_over_t0,
+        label: format!("stop shear, settle at k_n/P = {resettle:.3e}"),
+        stiffness: resettle,
+        dt_over_t0,
         wall_drag_scale: 1.0,
         drive: Drive::None,
-        stop: StopRule::Settled {
-            max_time_t0: opts.stage_max_time_t0,
-            tolerance: opts.soft_tolerance,
-        },
+        stop: StopRule::Settled { max_time_t0, tolerance: opts.soft_tolerance },
     });
-    stages.extend(ramp(k, target, opts));
+    stages.extend(ramp(resettle, target, opts));
     stages.push(ScheduleStage {
         label: format!("settle at k_n/P = {:.3e}", target.stiffness),
         stiffness: target.stiffness,
