@@ -475,3 +475,29 @@ pub fn prepare_presheared(
     system.reset_clock();
     Ok((system, record))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_soft_resettling_takes_the_compression_step_and_ramps_back_to_the_target() {
+        let target = ModelParams { stiffness: 1e3, ..ModelParams::default() };
+        let stop = PreshearStop::Strain(1.0);
+        let at_target = preshear_schedule(&target, 0.1, stop, &ScheduleOptions::default());
+        let stiffness: Vec<f64> = at_target.iter().map(|s| s.stiffness).collect();
+        assert_eq!(stiffness, [1e3, 1e3, 1e3], "pre-shear, settle, settle: all at the target");
+        let opts = ScheduleOptions { resettle_stiffness: 30.0, ..ScheduleOptions::default() };
+        let soft = preshear_schedule(&target, 0.1, stop, &opts);
+        let stiffness: Vec<f64> = soft.iter().map(|s| s.stiffness).collect();
+        assert_eq!(stiffness, [1e3, 30.0, 300.0, 1e3], "soft settle, ramp, settle at the target");
+        assert_eq!(soft[1].dt_over_t0, opts.compression_dt_over_t0);
+        assert!(matches!(
+            soft[1].stop,
+            StopRule::Settled { max_time_t0, .. } if max_time_t0 == opts.compression_max_time_t0
+        ));
+        // A resettling stiffer than the pre-shear's is the pre-shear's.
+        let stiff = ScheduleOptions { resettle_stiffness: 1e5, ..ScheduleOptions::default() };
+        assert_eq!(preshear_schedule(&target, 0.1, stop, &stiff), at_target);
+    }
+}
