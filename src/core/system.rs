@@ -182,7 +182,7 @@ impl System {
     }
 
     /// f̄, the mean over the mobile particles of the drag law's factor on the printed
-    /// translational drag (exactly 1 as printed; 2α = 6 for `chwang-wu-minor-axis` at α = 3): a
+    /// translational drag (exactly 1 as printed; ≈ 2α = 6 for `chwang-wu-minor-axis` at α = 3): a
     /// contact relaxes in f̄ t0 rather than t0, so times meant as "a number of relaxation times"
     /// scale with it.
     pub fn mean_drag_factor(&self) -> f64 {

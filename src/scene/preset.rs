@@ -17,7 +17,7 @@
 //!                preshear_stiffness (default: the target), resettle_stiffness (of the
 //!                settling after the pre-shear; default: the pre-shear's),
 //!                compression_max_time,
-//!                stage_max_time, settle_max_time (caps, in t0)
+//!                stage_max_time, settle_max_time (caps, in f̄ t0: t0 times the drag law's mean force factor)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
 //! [run]          strain (accumulated strain to run), time (for drive "none"), checkpoint_secs,
 //!                max_overlap (guard on δn/d; default min(0.5, 1000 P/k_n)), max_gap_ratio (guard on
@@ -173,11 +173,11 @@ pub struct PreparationSection {
     pub preshear_stiffness: Option<f64>,
     /// k_n/P of the settling after the pre-shear; unset (the default), the pre-shear's.
     pub resettle_stiffness: Option<f64>,
-    /// Cap of the dilute compression stage, in t0 (of its stiffness).
+    /// Cap of the dilute compression stage, in f̄ t0 (t0 of its stiffness).
     pub compression_max_time: f64,
-    /// Cap of each intermediate (soft) stage, in t0.
+    /// Cap of each intermediate (soft) stage, in f̄ t0.
     pub stage_max_time: f64,
-    /// Cap of the final settling at the target stiffness, in t0.
+    /// Cap of the final settling at the target stiffness, in f̄ t0.
     pub settle_max_time: f64,
 }
 
@@ -502,7 +502,7 @@ impl Preset {
             ("preparation.stage_max_time", q.stage_max_time),
             ("preparation.settle_max_time", q.settle_max_time),
         ] {
-            require(v > 0.0, key, v, "> 0 (in units of t0)")?;
+            require(v > 0.0, key, v, "> 0 (in units of f̄ t0)")?;
         }
         let d = &self.drive;
         match d.kind {
