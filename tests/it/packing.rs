@@ -164,7 +164,7 @@ fn the_demo_presheared_preparation_recompacts_within_its_caps_under_the_default_
     use arrest::scene::preset::Preset;
     let text = arrest::scene::builtin::builtin("demo").expect("the demo preset");
     let demo = Preset::from_toml(text, &[]).expect("the demo preset parses");
-    let spec = PackingSpec { count: 60, aspect_ratio: 3.0, polydispersity: 0.5, seed: 1 };
+    let spec = PackingSpec { count: 60, seed: 1, ..demo.packing() };
     let target = demo.model_params();
     let (mut s, record) = preparation::prepare_presheared(
         &target,
