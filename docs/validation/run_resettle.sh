@@ -10,7 +10,9 @@
 #            own setting since 2026-12-20 is the soft1e3 variant, so it is overridden here);
 #   soft1e3: settle at 10³ (δt = 0.2 t0), ramp 10⁴, settle at 3×10⁴.
 # The prepared state is the first row of each run's timeseries.csv, the stages' steps and
-# whether each settled are in summary.json. Default drag law (chwang-wu-minor-axis).
+# whether each settled are in summary.json. Default drag law (chwang-wu-minor-axis). At N = 100 the
+# preset's wall exclusion (5 d̄) leaves a window 1–3 d̄ thick: measure the prepared.bin of each run
+# again with a short run loaded from it and --set measure.wall_exclusion=1 (docs/MODEL-NOTES.md).
 # Usage: OUT=dir ARREST=path [N=100] [SEEDS="1 2"] [MUS="0.4 0.0"] [VARIANTS="soft1e3 target"]
 #        docs/validation/run_resettle.sh
 out=${OUT:-out/resettle}
