@@ -136,7 +136,8 @@ fn plan(spec: &SweepSpec, spec_dir: Option<&Path>, sets: &[String]) -> Result<()
     }
     println!(
         "{} points, about {total:.1} core-hours at {:.1e} particle-steps/s per thread \
-         (preparations included as {:.0e} steps each; set slurm.throughput from `arrest bench`)",
+         (preparations included: {:.0e} steps for a random packing, the pre-shear and the \
+         settling after it for a pre-sheared one; set slurm.throughput from `arrest bench`)",
         points.len(),
         rate,
         crate::sweep::spec::PREPARATION_STEPS

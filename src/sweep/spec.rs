@@ -25,7 +25,10 @@
 //! Every point is resolved and validated before anything runs: a bad key or value names the
 //! point and the key, and the sweep is refused (exit code 2).
 
+use crate::core::Drive;
+use crate::core::params::{Derived, ModelParams};
 use crate::core::stability::stability;
+use crate::scene::preset::PreparationKind;
 use crate::scene::{Preset, UsageError, resolve_preset};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -39,6 +42,22 @@ pub const DEFAULT_THROUGHPUT: f64 = 2.0e6;
 /// Steps allowed for a point's preparation in the estimate (compression, stiffening, settling;
 /// 4–6×10⁵ were recorded for N = 300 at k_n/P = 10³, more at stiffer contacts).
 pub const PREPARATION_STEPS: f64 = 1.0e6;
+
+/// Strain a pre-shear that runs until steady is allowed in the estimate, in windows of its
+/// no-drift test (12.9 were taken for the window of 10 in every scene measured, N = 60–1000).
+pub const PRESHEAR_WINDOWS: f64 = 1.5;
+
+/// Steps per particle allowed for the recompaction after a pre-shear at k_n/P = 10³, in
+/// proportion to the stiffness it settles at (the recompaction is drag-limited: a time ∝ N,
+/// steps ∝ k_n/P): 3.5–6.1×10⁶ steps were measured at N = 200 at 10³ (the demo's scene),
+/// 9.08×10⁷ at N = 100 at 3×10⁴ (the paper's; docs/MODEL-NOTES.md, "The settling after the
+/// pre-shear").
+pub const RESETTLE_STEPS_PER_PARTICLE: f64 = 3.0e4;
+
+/// Steps per particle allowed for the ramp from a softer settling back to the target
+/// stiffness: 9.2×10⁶ were measured at N = 100 from 10³ to 3×10⁴ (the stiffened contacts open
+/// the column again).
+pub const RAMP_STEPS_PER_PARTICLE: f64 = 1.0e5;
 
 /// Slurm resources of a sweep (`[slurm]`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -275,7 +294,8 @@ impl SweepSpec {
                 }
                 let strain = preset.run.strain;
                 let estimated_particle_steps =
-                    (estimated_steps(&preset) + PREPARATION_STEPS) * preset.particles.count as f64;
+                    (estimated_steps(&preset) + estimated_preparation_steps(&preset))
+                        * preset.particles.count as f64;
                 let name = name_parts.join("_");
                 points.push((
                     Point { index, name, params, seed, sets, strain, estimated_particle_steps },
@@ -290,9 +310,36 @@ impl SweepSpec {
 /// Steps of a preset's run (after preparation): the drive's time to accumulate the run's
 /// strain over the time step (the run's time for drive "none").
 pub fn estimated_steps(preset: &Preset) -> f64 {
-    let dt = crate::core::params::Derived::new(&preset.model_params()).dt;
+    let dt = Derived::new(&preset.model_params()).dt;
     let time = preset.drive().time_to_accumulate(preset.run.strain).unwrap_or(preset.run.time);
     time / dt
+}
+
+/// Steps of a preset's preparation in the estimate: [`PREPARATION_STEPS`] to compress and
+/// settle, and for a pre-sheared packing its pre-shear (the fixed strain, or
+/// [`PRESHEAR_WINDOWS`] windows of the steady rule, at J and the pre-shear's stiffness) and the
+/// settling after it ([`RESETTLE_STEPS_PER_PARTICLE`] × N × (k/10³) at the stiffness k it
+/// settles at, and [`RAMP_STEPS_PER_PARTICLE`] × N for a ramp back to a stiffer target). A
+/// pre-sheared point at the paper's settings (N = 1000, k_n/P = 3×10⁴, settling at 10³) is
+/// allowed ≈ 1.5×10⁸ steps of preparation, as many as its run.
+pub fn estimated_preparation_steps(preset: &Preset) -> f64 {
+    if preset.preparation.kind != PreparationKind::Presheared {
+        return PREPARATION_STEPS;
+    }
+    let q = &preset.preparation;
+    let target = preset.model_params();
+    let k_pre = q.preshear_stiffness.map_or(target.stiffness, |k| k.min(target.stiffness));
+    let dt_pre = Derived::new(&ModelParams { stiffness: k_pre, ..target.clone() }).dt;
+    let strain = q.presheared_strain.unwrap_or(PRESHEAR_WINDOWS * q.presheared_window);
+    let shear = Drive::Steady { viscous_number: q.presheared_viscous_number };
+    let preshear = shear.time_to_accumulate(strain).map_or(0.0, |t| t / dt_pre);
+    let k_settle = q.resettle_stiffness.map_or(k_pre, |k| k.min(k_pre));
+    let n = preset.particles.count as f64;
+    let mut settle = RESETTLE_STEPS_PER_PARTICLE * n * k_settle / 1e3;
+    if k_settle < target.stiffness {
+        settle += RAMP_STEPS_PER_PARTICLE * n;
+    }
+    PREPARATION_STEPS + preshear + settle
 }
 
 /// The last segment of each key, or the whole key (dots as `-`) where two keys share it.
@@ -377,6 +424,34 @@ pub fn builtin_sweep(name: &str) -> Option<&'static str> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_presheared_preparation_is_allowed_what_it_was_measured_to_take() {
+        // docs/MODEL-NOTES.md, "The settling after the pre-shear": the paper's scene at N = 100
+        // took 1.52×10⁷ steps of pre-shear and then 1.09×10⁷ (settling at 10³, the preset's
+        // choice) or 9.08×10⁷ (at the target 3×10⁴) steps; the demo's scene at N = 200 took
+        // 5×10⁵ of pre-shear and 3.5–6.1×10⁶ of settling. The allowance covers each within 2×.
+        let cases = [
+            ("fig1-frictional-presheared", vec!["particles.count=100"], 1.52e7 + 1.09e7),
+            (
+                "fig1-frictional-presheared",
+                vec!["particles.count=100", "preparation.resettle_stiffness=3e4"],
+                1.52e7 + 9.08e7,
+            ),
+            ("demo", vec![], 5.0e5 + 6.1e6),
+        ];
+        for (name, sets, measured) in cases {
+            let sets: Vec<String> = sets.into_iter().map(String::from).collect();
+            let preset = resolve_preset(Some(name), &sets).unwrap();
+            let allowed = estimated_preparation_steps(&preset);
+            assert!(
+                allowed >= measured && allowed <= 2.0 * measured + PREPARATION_STEPS,
+                "{name} {sets:?}: allowed {allowed:.3e} steps, measured {measured:.3e}"
+            );
+        }
+        let random = resolve_preset(Some("fig1-frictional-random"), &[]).unwrap();
+        assert_eq!(estimated_preparation_steps(&random), PREPARATION_STEPS);
+    }
 
     #[test]
     fn built_in_sweeps_resolve() {
