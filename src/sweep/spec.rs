@@ -293,9 +293,9 @@ impl SweepSpec {
                     )));
                 }
                 let strain = preset.run.strain;
-                let estimated_particle_steps =
-                    (estimated_steps(&preset) + estimated_preparation_steps(&preset))
-                        * preset.particles.count as f64;
+                let estimated_particle_steps = (estimated_steps(&preset)
+                    + estimated_preparation_steps(&preset))
+                    * preset.particles.count as f64;
                 let name = name_parts.join("_");
                 points.push((
                     Point { index, name, params, seed, sets, strain, estimated_particle_steps },
