@@ -25,8 +25,8 @@
 //! Every point is resolved and validated before anything runs: a bad key or value names the
 //! point and the key, and the sweep is refused (exit code 2).
 
-use crate::core::Drive;
 use crate::core::params::{Derived, ModelParams};
+use crate::core::preparation::{StopRule, preshear_schedule};
 use crate::core::stability::stability;
 use crate::scene::preset::PreparationKind;
 use crate::scene::{Preset, UsageError, resolve_preset};
@@ -44,7 +44,7 @@ pub const DEFAULT_THROUGHPUT: f64 = 2.0e6;
 pub const PREPARATION_STEPS: f64 = 1.0e6;
 
 /// Strain a pre-shear that runs until steady is allowed in the estimate, in windows of its
-/// no-drift test (12.9 were taken for the window of 10 in every scene measured, N = 60–1000).
+/// no-drift test (12.9–13.9 were taken for the window of 10 in the scenes measured, N = 60–200).
 pub const PRESHEAR_WINDOWS: f64 = 1.5;
 
 /// Steps per particle allowed for the recompaction after a pre-shear at k_n/P = 10³, in
@@ -326,20 +326,30 @@ pub fn estimated_preparation_steps(preset: &Preset) -> f64 {
     if preset.preparation.kind != PreparationKind::Presheared {
         return PREPARATION_STEPS;
     }
-    let q = &preset.preparation;
+    // The stages the preparation runs (their stiffnesses and steps follow the preset's options
+    // exactly as in `prepare_presheared`): the pre-shear, the settling after it, any ramp.
     let target = preset.model_params();
-    let k_pre = q.preshear_stiffness.map_or(target.stiffness, |k| k.min(target.stiffness));
-    let dt_pre = Derived::new(&ModelParams { stiffness: k_pre, ..target.clone() }).dt;
-    let strain = q.presheared_strain.unwrap_or(PRESHEAR_WINDOWS * q.presheared_window);
-    let shear = Drive::Steady { viscous_number: q.presheared_viscous_number };
-    let preshear = shear.time_to_accumulate(strain).map_or(0.0, |t| t / dt_pre);
-    let k_settle = q.resettle_stiffness.map_or(k_pre, |k| k.min(k_pre));
+    let q = &preset.preparation;
+    let stages = preshear_schedule(
+        &target,
+        q.presheared_viscous_number,
+        preset.preshear_stop(),
+        &preset.schedule(),
+    );
+    let (shear, settle) = (&stages[0], &stages[1]);
+    let strain = match shear.stop {
+        StopRule::Strain { strain } => strain,
+        StopRule::SteadyOrientation { window, .. } => PRESHEAR_WINDOWS * window,
+        StopRule::Settled { .. } => 0.0,
+    };
+    let dt = Derived::new(&ModelParams { stiffness: shear.stiffness, ..target.clone() }).dt;
+    let preshear = shear.drive.time_to_accumulate(strain).map_or(0.0, |t| t / dt);
     let n = preset.particles.count as f64;
-    let mut settle = RESETTLE_STEPS_PER_PARTICLE * n * k_settle / 1e3;
-    if k_settle < target.stiffness {
-        settle += RAMP_STEPS_PER_PARTICLE * n;
+    let mut settling = RESETTLE_STEPS_PER_PARTICLE * n * settle.stiffness / 1e3;
+    if settle.stiffness < target.stiffness {
+        settling += RAMP_STEPS_PER_PARTICLE * n;
     }
-    PREPARATION_STEPS + preshear + settle
+    PREPARATION_STEPS + preshear + settling
 }
 
 /// The last segment of each key, or the whole key (dots as `-`) where two keys share it.
