@@ -128,6 +128,10 @@ pub struct ParticlePass<'a> {
     pub shear_rate: f64,
     /// Middle line y_mid of the fluid profile.
     pub y_mid: f64,
+    /// The fluid's y-velocity gradient ẏ_w/h (u_f,y = ẏ_w y/h, the bottom wall line at y = 0)
+    /// when it dilates with the cell ([`FluidDilation::Affine`](super::params::FluidDilation));
+    /// 0 in the model (u_f,y = 0, and no term is added).
+    pub fluid_dilation: f64,
     /// Mobilities.
     pub mobility: Mobility,
     /// Time step.
@@ -302,7 +306,8 @@ impl ParticlePass<'_> {
     /// with direction e = (cos, sin), from the summed force and torque (F_x, F_y, τ), the drag
     /// law's size factor k on the force (exactly 1 for the printed law) and the rotational
     /// mobility 1/(4π η_f a b c_Mr): u = u_f(y) + k [(e eᵀ)/c_fa + (I − e eᵀ)/c_fb] F/(3π η_f),
-    /// ω = (c_Ma e_x² + c_Mb e_y²) ω_f/c_Mr + τ/(4π η_f a b c_Mr) (docs/MODEL.md).
+    /// ω = (c_Ma e_x² + c_Mb e_y²) ω_f/c_Mr + τ/(4π η_f a b c_Mr) (docs/MODEL.md); plus
+    /// u_f,y = (ẏ_w/h) y when the fluid dilates with the cell.
     #[inline(always)]
     fn velocity<T: Lane + Sub<f64, Output = T>>(
         &self,
@@ -321,7 +326,10 @@ impl ParticlePass<'_> {
         let (fx, fy) = (k * fx, k * fy);
         let ef = c * fx + s * fy;
         let ux = self.shear_rate * (y - self.y_mid) + m.minor * fx + dm * ef * c;
-        let uy = m.minor * fy + dm * ef * s;
+        let mut uy = m.minor * fy + dm * ef * s;
+        if self.fluid_dilation != 0.0 {
+            uy = uy + self.fluid_dilation * y;
+        }
         let coupling = (m.drag.c_ma * c * c + m.drag.c_mb * s * s) * m.inv_c_mr;
         (ux, uy, coupling * fluid_rotation + torque * rotational_mobility)
     }

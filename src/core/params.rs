@@ -113,6 +113,31 @@ impl FluidRotation {
     }
 }
 
+/// The fluid's velocity normal to the walls (docs/MODEL-NOTES.md, "Reaching a steady state at
+/// high J"). The model's fluid, u_f = (γ̇ (y − y_mid), 0), has none, so a column that dilates or
+/// compacts drags every particle moving with it: at J ≳ 0.3 the approach to the steady state
+/// takes thousands of units of strain. A fluid dilating with the cell, u_f,y = (ẏ_w/h) y (the
+/// walls' y-velocities at the wall lines y = 0 and h), drags only the motion relative to that
+/// affine dilation; it is a device for reaching the steady state, whose values are then measured
+/// under the model's fluid (where ẏ_w = 0 on average, the two differ only by the fluctuations of
+/// ẏ_w).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FluidDilation {
+    /// u_f,y = 0 (docs/MODEL.md).
+    #[default]
+    None,
+    /// u_f,y = (ẏ_w/h) y.
+    Affine,
+}
+
+impl FluidDilation {
+    /// Whether this is the model's fluid (no y-velocity).
+    pub fn is_none(&self) -> bool {
+        *self == FluidDilation::None
+    }
+}
+
 /// The mean area-equivalent radius R̄ = d̄/2, the length unit of [`DragLaw::ChwangWu`].
 const MEAN_RADIUS: f64 = 0.5 * MEAN_DIAMETER;
 
@@ -146,6 +171,9 @@ pub struct ModelParams {
     /// Which way the fluid's rotation turns.
     #[serde(default)]
     pub fluid_rotation: FluidRotation,
+    /// The fluid's y-velocity: none (the model, u_f,y = 0) or dilating with the cell.
+    #[serde(default, skip_serializing_if = "FluidDilation::is_none")]
+    pub fluid_dilation: FluidDilation,
 }
 
 impl Default for ModelParams {
@@ -161,6 +189,7 @@ impl Default for ModelParams {
             wall_drag_scale: 1.0,
             drag_law: DragLaw::ChwangWuMinorAxis,
             fluid_rotation: FluidRotation::Vorticity,
+            fluid_dilation: FluidDilation::None,
         }
     }
 }

@@ -29,7 +29,7 @@ use super::guards::{PassReport, StepFailure, StepFailureKind};
 use super::model::Model;
 use super::motion::{self, Advance, Mobility, ParticlePass, Scratch, body_of};
 use super::parallel;
-use super::params::Integrator;
+use super::params::{FluidDilation, Integrator};
 use super::state::{Dof, WallState};
 use super::units::PRESSURE;
 use std::f64::consts::TAU;
@@ -241,39 +241,12 @@ fn particle_pass(
     let rate = m.drive.shear_rate(m.time);
     let y_mid = m.walls.map_or(0.0, |w| 0.5 * w.top_y);
     let n = m.n_mobile;
-    let (vel0, vel1) = buf.vel.split_at_mut(1);
-    let (vel_out, vel0): (&mut [Dof], &[Dof]) =
-        if s == 0 { (&mut vel0[0][..n], &[]) } else { (&mut vel1[0][..n], &vel0[0][..]) };
-    let pass = ParticlePass {
-        force: &buf.stage[s].force,
-        pairs: &m.pairs,
-        external: m.external_force.as_deref(),
-        a: &m.a,
-        rotational_mobility: &m.rotational_mobility,
-        translational_scale: &m.translational_scale,
-        ref_pos: &m.ref_pos,
-        ref_theta: &m.ref_theta,
-        shear_rate: rate,
-        y_mid,
-        mobility: Mobility::new(&m.derived),
-        dt: m.derived.dt,
-        advance,
-        vel0,
-        discs: m.params.discs(),
-    };
-    let report = parallel::map_reduce4(
-        &mut m.pose[..n],
-        &mut buf.scratch[..n],
-        vel_out,
-        &mut buf.bodies[..n],
-        |base, pose, scratch, vel, bodies| pass.run(base, pose, scratch, vel, bodies),
-        PassReport::merge,
-    )
-    .unwrap_or_default();
-    // Wall particles: their contact forces (the top wall's F_y drives it) and velocities.
+    // Wall particles first: their contact forces (the top wall's F_y drives it) and velocities,
+    // which a fluid dilating with the cell needs before the particles' velocities.
     for p in n..m.n_total() {
         buf.scratch[p].force = motion::gather(&buf.stage[s].force, &m.pairs, p);
     }
+    let mut fluid_dilation = 0.0;
     if let Some(w) = m.walls {
         let top = m.top_wall_range();
         let fy: f64 = top.clone().map(|p| buf.scratch[p].force.y).sum();
@@ -291,7 +264,40 @@ fn particle_pass(
         for p in top {
             buf.vel[s][p] = Dof { x: v.top_vx, y: v.top_vy, theta: 0.0 };
         }
+        if m.params.fluid_dilation == FluidDilation::Affine {
+            fluid_dilation = v.top_vy / h;
+        }
     }
+    let (vel0, vel1) = buf.vel.split_at_mut(1);
+    let (vel_out, vel0): (&mut [Dof], &[Dof]) =
+        if s == 0 { (&mut vel0[0][..n], &[]) } else { (&mut vel1[0][..n], &vel0[0][..]) };
+    let pass = ParticlePass {
+        force: &buf.stage[s].force,
+        pairs: &m.pairs,
+        external: m.external_force.as_deref(),
+        a: &m.a,
+        rotational_mobility: &m.rotational_mobility,
+        translational_scale: &m.translational_scale,
+        ref_pos: &m.ref_pos,
+        ref_theta: &m.ref_theta,
+        shear_rate: rate,
+        y_mid,
+        fluid_dilation,
+        mobility: Mobility::new(&m.derived),
+        dt: m.derived.dt,
+        advance,
+        vel0,
+        discs: m.params.discs(),
+    };
+    let report = parallel::map_reduce4(
+        &mut m.pose[..n],
+        &mut buf.scratch[..n],
+        vel_out,
+        &mut buf.bodies[..n],
+        |base, pose, scratch, vel, bodies| pass.run(base, pose, scratch, vel, bodies),
+        PassReport::merge,
+    )
+    .unwrap_or_default();
     counters.particle_secs += start.elapsed().as_secs_f64();
     report
 }

@@ -7,7 +7,8 @@
 //! [particles]    count, aspect_ratio, polydispersity, friction
 //! [model]        drag ("chwang-wu-minor-axis", the default | "as-printed" | "chwang-wu"): how
 //!                drag and torque depend on particle size;
-//!                fluid_rotation ("vorticity" | "as-printed"): the sign of ω_f
+//!                fluid_rotation ("vorticity" | "as-printed"): the sign of ω_f;
+//!                fluid_dilation ("none", the default | "affine"): the fluid's y-velocity
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
 //! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
@@ -34,7 +35,7 @@
 //! (Longer than ~600 lines because every section's fields, defaults and range checks sit
 //! together, so a key and its allowed range are read in one place.)
 
-use crate::core::params::{DragLaw, FluidRotation, MAX_ASPECT_RATIO};
+use crate::core::params::{DragLaw, FluidDilation, FluidRotation, MAX_ASPECT_RATIO};
 use crate::core::preparation::{PackingSpec, PreshearStop, ScheduleOptions};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
@@ -102,6 +103,10 @@ pub struct ModelSection {
     pub drag: DragLaw,
     /// Which way the fluid turns: "vorticity" (ω_f = −γ̇/2, MODEL.md) or "as-printed" (+γ̇/2).
     pub fluid_rotation: FluidRotation,
+    /// The fluid's y-velocity: "none" (the default, MODEL.md) or "affine" (u_f,y = (ẏ_w/h) y, a
+    /// device for reaching a steady state at high J; docs/MODEL-NOTES.md).
+    #[serde(skip_serializing_if = "FluidDilation::is_none")]
+    pub fluid_dilation: FluidDilation,
 }
 
 /// `[contact]`.
@@ -595,6 +600,7 @@ impl Preset {
             wall_drag_scale: 1.0,
             drag_law: self.model.drag,
             fluid_rotation: self.model.fluid_rotation,
+            fluid_dilation: self.model.fluid_dilation,
         }
     }
 

@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use arrest::core::params::{DragLaw, FluidRotation};
+use arrest::core::params::{DragLaw, FluidDilation, FluidRotation};
 use arrest::core::{Drive, Integrator, ModelParams, Particle, System};
 
 /// Model parameters for analytic tests: aspect ratio α, stiffness k_n/P, friction μp, δt/t0.
@@ -19,6 +19,7 @@ pub fn params(aspect_ratio: f64, stiffness: f64, friction: f64, dt_over_t0: f64)
         wall_drag_scale: 1.0,
         drag_law: DragLaw::AsPrinted,
         fluid_rotation: FluidRotation::Vorticity,
+        fluid_dilation: FluidDilation::None,
     }
 }
 

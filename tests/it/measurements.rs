@@ -202,3 +202,42 @@ fn fluid_profile_meets_the_walls_at_the_wall_lines() {
     // and the orientation-dependent drive, never faster than γ̇.
     assert!(v[0].theta < 0.0 && v[0].theta.abs() < gamma_dot);
 }
+
+#[test]
+fn a_fluid_dilating_with_the_cell_carries_free_particles_with_the_walls() {
+    // The same cell without shear: the top wall, touching nothing, falls under the pressure at
+    // ẏ_w = −P L_x/ζ_w. The model's fluid has no y-velocity, so contact-free ellipses stay put;
+    // a fluid dilating with the cell (model.fluid_dilation = "affine") carries them at
+    // u_y = (ẏ_w/h) y, which is ẏ_w at the top wall line and 0 at the bottom one.
+    use arrest::core::params::FluidDilation;
+    let lx = 12.0;
+    let h = 10.0;
+    let row = |n: usize| WallRow {
+        x: (0..n).map(|k| (k as f64 + 0.5) * lx / n as f64).collect(),
+        a: vec![0.45; n],
+        b: vec![0.15; n],
+        theta: vec![0.0; n],
+    };
+    let free = [ellipse(3.0, 3.0, 0.3, 0.6, 3.0), ellipse(8.0, 7.5, -0.4, 0.6, 3.0)];
+    let velocities = |dilation: FluidDilation| {
+        let p =
+            arrest::core::ModelParams { fluid_dilation: dilation, ..params(3.0, 1e3, 0.0, 0.1) };
+        let walls = WallsSpec { bottom: row(12), top: row(12), gap: h };
+        let mut s = System::new(p, lx, &free, Some(walls), Drive::None).unwrap();
+        assert_eq!(s.evaluated().contacts().count(), 0, "the free ellipses touch nothing");
+        let y: Vec<f64> = s.positions()[..2].iter().map(|p| p.y).collect();
+        (y, s.evaluated().velocities().to_vec())
+    };
+    let (_, still) = velocities(FluidDilation::None);
+    let top_vy = still[14].y;
+    assert!(top_vy < 0.0, "the top wall falls under the pressure: {top_vy}");
+    assert!(still[..2].iter().all(|v| v.x == 0.0 && v.y == 0.0), "{still:?}");
+    let (y, carried) = velocities(FluidDilation::Affine);
+    assert_eq!(carried[14].y, top_vy, "the wall's own law is unchanged");
+    assert!(carried[2..14].iter().all(|w| w.y == 0.0));
+    for k in 0..2 {
+        let expected = top_vy * y[k] / h;
+        assert!((carried[k].y - expected).abs() < 1e-12 * top_vy.abs(), "{k}: {carried:?}");
+        assert_eq!(carried[k].x, 0.0);
+    }
+}
