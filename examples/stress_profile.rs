@@ -24,7 +24,8 @@ fn main() -> Result<()> {
     if args.len() < 3 {
         bail!("usage: stress_profile STATE J STRAIN [LAYERS] [SAMPLES]");
     }
-    let file = state_file::load(args[0].as_ref()).with_context(|| format!("loading {}", args[0]))?;
+    let file =
+        state_file::load(args[0].as_ref()).with_context(|| format!("loading {}", args[0]))?;
     let j: f64 = args[1].parse().context("J")?;
     let strain: f64 = args[2].parse().context("STRAIN")?;
     let layers: usize = args.get(3).map_or(Ok(8), |s| s.parse()).context("LAYERS")?;
