@@ -176,13 +176,15 @@ def main():
     compare, shift = option("--compare"), float(option("--shift", "1"))
     runs = [d for d in sorted(runs_dir.iterdir()) if (d / "summary.json").exists()]
     # The laws are of one model; runs of another one (another drag law, docs/MODEL-NOTES.md
-    # "The J scale"; the literal fluid rotation, "The sign of the fluid's rotation") are a
-    # different model, not a point of it.
+    # "The J scale"; the literal fluid rotation, "The sign of the fluid's rotation"; the fluid
+    # dilating with the cell, a device for reaching a steady state, "Reaching a steady state at
+    # high J") are a different model, not a point of it.
     def other_model(d):
         text = (d / "preset.toml").read_text()
         law = text.split('drag = "')[1].split('"')[0] if 'drag = "' in text else "as-printed"
-        return law != drag or ('fluid_rotation = "' in text
-                               and 'fluid_rotation = "vorticity"' not in text)
+        return (law != drag or ('fluid_rotation = "' in text
+                                and 'fluid_rotation = "vorticity"' not in text)
+                or 'fluid_dilation = "affine"' in text)
     other = [d for d in runs if other_model(d)]
     for d in other:
         print(f"skipped {d.name}: another model")
