@@ -48,7 +48,7 @@ def main():
     out = sys.argv[1]
     fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
     for n, spec in enumerate(sys.argv[2:]):
-        label, dirs = spec.split("=", 1)
+        label, dirs = spec.rsplit("=", 1)
         off = 0.0
         colour = f"C{n}"
         for k, d in enumerate(dirs.split(",")):
