@@ -228,8 +228,8 @@ pub(super) fn evaluate_stage(
     PassReport::merge(pair_report, particle_report)
 }
 
-/// Gather forces, compute velocities and advance the mobile particles; then the walls'
-/// forces and velocities.
+/// The walls' forces and velocities (first: a fluid dilating with the cell moves with the top
+/// wall), then gather forces, compute velocities and advance the mobile particles.
 fn particle_pass(
     m: &mut Model,
     buf: &mut StepBuffers,
