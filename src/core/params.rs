@@ -119,8 +119,9 @@ impl FluidRotation {
 /// takes thousands of units of strain. A fluid dilating with the cell, u_f,y = (ẏ_w/h) y (the
 /// walls' y-velocities at the wall lines y = 0 and h), drags only the motion relative to that
 /// affine dilation; it is a device for reaching the steady state, whose values are then measured
-/// under the model's fluid (where ẏ_w = 0 on average, the two differ only by the fluctuations of
-/// ẏ_w).
+/// under the model's fluid, after a continuation long enough to be steady by itself (where
+/// ẏ_w = 0 on average the two differ by the fluctuations of ẏ_w, which near jamming compact the
+/// packing: measured at J = 0.0267).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FluidDilation {
