@@ -104,7 +104,8 @@ pub struct ModelSection {
     /// Which way the fluid turns: "vorticity" (ω_f = −γ̇/2, MODEL.md) or "as-printed" (+γ̇/2).
     pub fluid_rotation: FluidRotation,
     /// The fluid's y-velocity: "none" (the default, MODEL.md) or "affine" (u_f,y = (ẏ_w/h) y, a
-    /// device for reaching a steady state at high J; docs/MODEL-NOTES.md).
+    /// device for reaching a steady state at high J; docs/MODEL-NOTES.md). Like every model key
+    /// it holds for the preparation's stages too.
     #[serde(skip_serializing_if = "FluidDilation::is_none")]
     pub fluid_dilation: FluidDilation,
 }
