@@ -18,6 +18,7 @@ use anyhow::{Context, Result, bail};
 use arrest::core::{Drive, System};
 use arrest::io::state_file;
 use arrest::measure::instant::{Window, stress};
+use arrest::scene::preset::MeasureSection;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -48,6 +49,8 @@ fn main() -> Result<()> {
     let mut count = vec![0.0_f64; layers];
     let (mut top, mut bottom, mut gap, mut window_syy) = (0.0, 0.0, 0.0, 0.0);
     let start = system.accumulated_strain();
+    // The bulk window of every run (the preset's default wall exclusion, 5 d̄).
+    let exclusion = MeasureSection::default().wall_exclusion;
     for k in 0..samples {
         let until = start + strain * (k + 1) as f64 / samples as f64;
         while system.accumulated_strain() < until {
@@ -66,7 +69,7 @@ fn main() -> Result<()> {
             };
             *s += stress(ev, &w).yy;
         }
-        window_syy += stress(ev, &Window::new(ev.system(), 5.0)).yy;
+        window_syy += stress(ev, &Window::new(ev.system(), exclusion)).yy;
         let forces = ev.contact_forces();
         let velocities = ev.velocities();
         for i in 0..n {
@@ -87,7 +90,7 @@ fn main() -> Result<()> {
         gap / m
     );
     println!(
-        "# top wall load {:.4} P, bottom wall load {:.4} P; σ_yy in the 5 d̄ window {:.4} P",
+        "# top wall load {:.4} P, bottom wall load {:.4} P; σ_yy in the {exclusion} d̄ window {:.4} P",
         top / m,
         bottom / m,
         window_syy / m

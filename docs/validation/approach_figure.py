@@ -5,30 +5,17 @@ the accumulated strain for chains of runs, each chain a list of run directories 
 from the other (timeseries.csv or timeseries.csv.gz; the strain axis adds up along a chain).
 
 Usage: approach_figure.py OUT_PNG "LABEL=DIR[:affine],DIR,..." ["LABEL=DIR,..." ...]
-(`:affine` marks the runs under `model.fluid_dilation = "affine"`, drawn dashed; needs numpy and
-matplotlib).
+(timeseries read as steady_curves.py reads them; `:affine` marks the runs under
+`model.fluid_dilation = "affine"`, drawn dashed; needs numpy and matplotlib).
 """
-import csv
-import gzip
 import sys
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-
-
-def load(d):
-    p = Path(d)
-    f = open(p / "timeseries.csv") if (p / "timeseries.csv").exists() else gzip.open(
-        p / "timeseries.csv.gz", "rt")
-    with f:
-        r = csv.reader(f)
-        head = next(r)
-        a = np.array([[float(x) if x else np.nan for x in row] for row in r])
-    return {k: a[:, i] for i, k in enumerate(head)}
+from steady_curves import read_timeseries  # same folder
 
 
 def block(x, y, width):
@@ -54,7 +41,7 @@ def main():
         for k, d in enumerate(dirs.split(",")):
             affine = d.endswith(":affine")
             d = d.removesuffix(":affine")
-            t = load(d)
+            t = read_timeseries(d)
             g = t["accumulated_strain"] + off
             width = max(10.0, (g[-1] - g[0]) / 40)
             for a, key in zip(ax, ("packing_fraction", "wall_gap", "sigma_yy")):

@@ -67,11 +67,19 @@ def steady_start(strain, phi, syy, gap, s2):
     return None
 
 
-def analyse(run):
+def read_timeseries(run):
+    """The columns of a run's timeseries.csv (or timeseries.csv.gz) as arrays, by name; empty
+    cells (quantities a run did not measure) are NaN."""
+    run = Path(run)
     path = run / "timeseries.csv"
-    fh = open(path) if path.exists() else gzip.open(run / "timeseries.csv.gz", "rt")
-    rows = list(csv.DictReader(fh))
-    col = lambda k: np.array([float(r[k]) for r in rows])
+    with open(path) if path.exists() else gzip.open(run / "timeseries.csv.gz", "rt") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
+
+
+def analyse(run):
+    columns = read_timeseries(run)
+    col = lambda k: columns[k]
     strain = col("accumulated_strain")
     phi, z, syy = col("packing_fraction"), col("contact_number"), col("sigma_yy")
     sxy, syx = col("sigma_xy"), col("sigma_yx")

@@ -121,7 +121,9 @@ impl FluidRotation {
 /// affine dilation; it is a device for reaching the steady state, whose values are then measured
 /// under the model's fluid, after a continuation long enough to be steady by itself (where
 /// ẏ_w = 0 on average the two differ by the fluctuations of ẏ_w, which near jamming compact the
-/// packing: measured at J = 0.0267).
+/// packing: measured at J = 0.0267). The top wall's own drag, ζ_w ẏ_w, stays relative to a fluid
+/// at rest (relative to the fluid at its line it would vanish, and nothing would limit ẏ_w).
+/// Units as in docs/MODEL.md: y in d̄, velocities in d̄ P/η_f.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FluidDilation {

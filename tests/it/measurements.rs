@@ -160,30 +160,33 @@ fn nematic_order_and_mean_angle_of_set_orientations() {
     assert!(s2_none < 1e-12);
 }
 
-#[test]
-fn fluid_profile_meets_the_walls_at_the_wall_lines() {
-    // Two contact-free ellipses between walls in steady shear move with the fluid: their
-    // velocities extrapolate to the wall particles' velocities at y = 0 and y = h.
+/// Gap h of [`free_cell`].
+const CELL_GAP: f64 = 10.0;
+
+/// Two contact-free ellipses (particles 0, 1) between rows of 12 wall particles (2–13 the bottom
+/// row, 14–25 the top), L_x = 12, gap [`CELL_GAP`].
+fn free_cell(p: arrest::core::ModelParams, drive: Drive) -> System {
     let lx = 12.0;
-    let h = 10.0;
     let row = |n: usize| WallRow {
         x: (0..n).map(|k| (k as f64 + 0.5) * lx / n as f64).collect(),
         a: vec![0.45; n],
         b: vec![0.15; n],
         theta: vec![0.0; n],
     };
-    let walls = WallsSpec { bottom: row(12), top: row(12), gap: h };
-    let j = 0.1;
+    let walls = WallsSpec { bottom: row(12), top: row(12), gap: CELL_GAP };
     let free = [ellipse(3.0, 3.0, 0.3, 0.6, 3.0), ellipse(8.0, 7.5, -0.4, 0.6, 3.0)];
-    let mut s = System::new(
-        params(3.0, 1e3, 0.0, 0.1),
-        lx,
-        &free,
-        Some(walls),
-        Drive::Steady { viscous_number: j },
-    )
-    .unwrap();
+    let mut s = System::new(p, lx, &free, Some(walls), drive).unwrap();
     assert_eq!(s.evaluated().contacts().count(), 0, "the free ellipses touch nothing");
+    s
+}
+
+#[test]
+fn fluid_profile_meets_the_walls_at_the_wall_lines() {
+    // Two contact-free ellipses between walls in steady shear move with the fluid: their
+    // velocities extrapolate to the wall particles' velocities at y = 0 and y = h.
+    let h = CELL_GAP;
+    let j = 0.1;
+    let mut s = free_cell(params(3.0, 1e3, 0.0, 0.1), Drive::Steady { viscous_number: j });
     let gamma_dot = s.shear_rate();
     assert!(gamma_dot > 0.0);
     let q: Vec<(f64, f64)> = s.positions()[..2].iter().map(|p| (p.x, p.y)).collect();
@@ -210,21 +213,11 @@ fn a_fluid_dilating_with_the_cell_carries_free_particles_with_the_walls() {
     // a fluid dilating with the cell (model.fluid_dilation = "affine") carries them at
     // u_y = (ẏ_w/h) y, which is ẏ_w at the top wall line and 0 at the bottom one.
     use arrest::core::params::FluidDilation;
-    let lx = 12.0;
-    let h = 10.0;
-    let row = |n: usize| WallRow {
-        x: (0..n).map(|k| (k as f64 + 0.5) * lx / n as f64).collect(),
-        a: vec![0.45; n],
-        b: vec![0.15; n],
-        theta: vec![0.0; n],
-    };
-    let free = [ellipse(3.0, 3.0, 0.3, 0.6, 3.0), ellipse(8.0, 7.5, -0.4, 0.6, 3.0)];
+    let h = CELL_GAP;
     let velocities = |dilation: FluidDilation| {
         let p =
             arrest::core::ModelParams { fluid_dilation: dilation, ..params(3.0, 1e3, 0.0, 0.1) };
-        let walls = WallsSpec { bottom: row(12), top: row(12), gap: h };
-        let mut s = System::new(p, lx, &free, Some(walls), Drive::None).unwrap();
-        assert_eq!(s.evaluated().contacts().count(), 0, "the free ellipses touch nothing");
+        let mut s = free_cell(p, Drive::None);
         let y: Vec<f64> = s.positions()[..2].iter().map(|p| p.y).collect();
         (y, s.evaluated().velocities().to_vec())
     };
