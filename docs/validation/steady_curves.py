@@ -5,7 +5,9 @@ For each run directory: detect the steady state from timeseries.csv, average φ,
 shear-stress readings over it with block-averaging errors, write one row per run to a CSV, fit
 the paper's constitutive forms φ = φ_c − a_φ J^{1/n_φ}, Z = Z_c − a_Z J^{1/n_Z},
 μ = μ_c + a_μ J^{n_μ} (weighted least squares, parameter errors from the covariance) over the
-runs that reached a steady state at N = 300, and draw data and fits against log J (N = 100 runs
+runs that reached a steady state at N = 300 — one point per J, its error that of a mean of runs
+each off by its block error and by a run-to-run scatter σ_b pooled over the J values with
+several runs (`between_run_variance`) — and draw data and fits against log J (N = 100 runs
 are drawn, not fitted: they show the N-dependence).
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
@@ -141,8 +143,8 @@ def fit(rows, key, form):
         p, cov = curve_fit(f, js, y, p0=p0, sigma=e, absolute_sigma=True, bounds=bounds,
                            maxfev=20000)
         chi2 = float((((f(js, *p) - y) / e) ** 2).sum() / max(len(js) - 3, 1))
-        # The block errors of single runs miss the run-to-run (history) scatter that χ²/dof > 1
-        # shows: scale the parameter errors by √(χ²/dof) when it exceeds 1.
+        # χ²/dof > 1 beyond the run-to-run scatter already in the points' errors is the form
+        # missing the data: scale the parameter errors by √(χ²/dof) when it exceeds 1.
         err = np.sqrt(np.diag(cov)) * np.sqrt(max(chi2, 1.0))
         # A parameter on its bound is not determined by the data: its error means nothing.
         at_bound = [bool(min(abs(v - lo), abs(hi - v)) < 1e-6 * max(1.0, abs(v)))
@@ -155,19 +157,39 @@ def fit(rows, key, form):
         return None
 
 
+def between_run_variance(rows, key):
+    """σ_b², the run-to-run variance beyond the runs' own block errors, pooled over every J
+    with more than one steady run (one-way random effects, method of moments):
+    σ_b² = max(0, Σ_J Σ_i (y_i − ȳ_J)² / Σ_J (n_J − 1) − mean e_i²). Runs of one J from other
+    seeds or histories (from above, from below) differ by more than one run's block error: a
+    packing of N = 300 keeps a structure (frictionless ellipses order into domains) over a run.
+    Returns (σ_b², the number of degrees of freedom it rests on)."""
+    ss, dof, e2 = 0.0, 0, []
+    for j in sorted({r["J"] for r in rows}):
+        sel = [r for r in rows if r["J"] == j]
+        if len(sel) < 2:
+            continue
+        y = np.array([r[key] for r in sel])
+        ss += ((y - y.mean()) ** 2).sum()
+        dof += len(sel) - 1
+        e2 += [r[key + "_err"] ** 2 for r in sel]
+    if dof == 0:
+        return 0.0, 0
+    return max(0.0, ss / dof - float(np.mean(e2))), dof
+
+
 def by_viscous_number(rows, key):
-    """One fit point per J: the mean over the steady runs at that J (seeds, continued runs).
-    Its error is the larger of the runs' combined block error and their scatter, std/√n: runs
-    of one J from different seeds or histories differ by more than one run's block error when
-    the packing's structure (frictionless ellipses order into domains) is history-dependent."""
+    """One fit point per J: the mean over the steady runs at that J (seeds, continued runs),
+    with the error of a mean of n runs each carrying its block error and the run-to-run
+    scatter σ_b of between_run_variance: err² = (σ_b² + mean e_i²)/n. σ_b applies to a J with
+    a single run too: its block error alone understates how far another seed would land."""
+    var_b, _ = between_run_variance(rows, key)
     out = []
     for j in sorted({r["J"] for r in rows}):
         sel = [r for r in rows if r["J"] == j]
         y = np.array([r[key] for r in sel])
         e = np.array([r[key + "_err"] for r in sel])
-        err = np.sqrt((e**2).sum()) / len(sel)
-        if len(sel) > 1:
-            err = max(err, y.std(ddof=1) / np.sqrt(len(sel)))
+        err = np.sqrt((var_b + (e**2).mean()) / len(sel))
         out.append({"J": j, key: y.mean(), key + "_err": err, "runs": len(sel)})
     return out
 
@@ -233,9 +255,11 @@ def main():
                 res = fit(points, key, form)
                 if res:
                     f, p, err, chi2 = res
+                    var_b, dof_b = between_run_variance(st, key)
                     fits[f"{key}, μp = {mu:g}"] = {
                         "c": [p[0], err[0]], "a": [p[1], err[1]], "n": [p[2], err[2]],
                         "chi2_per_dof": chi2, "points": len(points), "runs": len(st),
+                        "between_run_sd": [float(np.sqrt(var_b)), dof_b],
                     }
                     jj = np.logspace(np.log10(min(r["J"] for r in points)),
                                      np.log10(max(r["J"] for r in points)), 100)
@@ -273,12 +297,13 @@ def main():
                   f"{r['steady_from_strain'] if r['steady'] else 'not steady'} | "
                   f"{paren(v('phi'))} | {paren(v('Z', 2))} | {r['sigma_yy']:.2f} | "
                   f"{paren(v('mu_sym'))} | {paren(v('mu_xy'))} | {paren(v('mu_wall'))} |")
-    md += ["", "| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | J values (steady runs) |",
-           "|---|---|---|---|---|---|"]
+    md += ["", "| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | J values (steady runs) "
+           "| run-to-run σ_b (dof) |", "|---|---|---|---|---|---|---|"]
     for k, v in fits.items():
         f = lambda p: f"{p[0]:.3g} ± {p[1]:.2g}" if p[1] == p[1] else f"{p[0]:.3g} (at its bound)"
         md.append(f"| {k} | {f(v['c'])} | {f(v['a'])} | {f(v['n'])} | "
-                  f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) |")
+                  f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) | "
+                  f"{v['between_run_sd'][0]:.2g} ({v['between_run_sd'][1]}) |")
     out_csv.with_suffix(".md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
