@@ -297,14 +297,27 @@ def main():
                   f"{r['steady_from_strain'] if r['steady'] else 'not steady'} | "
                   f"{paren(v('phi'))} | {paren(v('Z', 2))} | {r['sigma_yy']:.2f} | "
                   f"{paren(v('mu_sym'))} | {paren(v('mu_xy'))} | {paren(v('mu_wall'))} |")
-    md += ["", "| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | J values (steady runs) "
-           "| run-to-run σ_b (dof) |", "|---|---|---|---|---|---|---|"]
+    laws = ["| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | J values (steady runs) "
+            "| run-to-run σ_b (dof) |", "|---|---|---|---|---|---|---|"]
     for k, v in fits.items():
         f = lambda p: f"{p[0]:.3g} ± {p[1]:.2g}" if p[1] == p[1] else f"{p[0]:.3g} (at its bound)"
-        md.append(f"| {k} | {f(v['c'])} | {f(v['a'])} | {f(v['n'])} | "
-                  f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) | "
-                  f"{v['between_run_sd'][0]:.2g} ({v['between_run_sd'][1]}) |")
+        laws.append(f"| {k} | {f(v['c'])} | {f(v['a'])} | {f(v['n'])} | "
+                    f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) | "
+                    f"{v['between_run_sd'][0]:.2g} ({v['between_run_sd'][1]}) |")
+    md += [""] + laws
+    # The fitted points, one per J: the curves in numbers.
+    laws += ["", "| μp | J | steady runs | φ | Z | μ (symmetric) |", "|---|---|---|---|---|---|"]
+    for mu in (0.4, 0.0):
+        st = [r for r in rows if r["friction"] == mu and r["N"] == 300 and r["steady"]]
+        cols = [by_viscous_number(st, k) for k in ("phi", "Z", "mu_sym")]
+        for p_phi, p_z, p_mu in zip(*cols):
+            laws.append(f"| {mu:g} | {p_phi['J']:.3g} | {p_phi['runs']} | "
+                        f"{p_phi['phi']:.3f} ± {p_phi['phi_err']:.3f} | "
+                        f"{p_z['Z']:.2f} ± {p_z['Z_err']:.2f} | "
+                        f"{p_mu['mu_sym']:.3f} ± {p_mu['mu_sym_err']:.3f} |")
     out_csv.with_suffix(".md").write_text("\n".join(md) + "\n")
+    # The laws alone, for the head of docs/VALIDATION.md §2.
+    out_csv.with_suffix(".laws.md").write_text("\n".join(laws) + "\n")
     print("\n".join(md))
 
 
