@@ -7,7 +7,8 @@ the paper's constitutive forms φ = φ_c − a_φ J^{1/n_φ}, Z = Z_c − a_Z J^
 μ = μ_c + a_μ J^{n_μ} (weighted least squares, parameter errors from the covariance) over the
 runs that reached a steady state at N = 300 — one point per J, its error that of a mean of runs
 each off by its block error and by a run-to-run scatter σ_b pooled over the J values with
-several runs (`between_run_variance`) — and draw data and fits against log J (N = 100 runs
+several runs (`between_run_variance`) — and, for μ, the saturating form μ1 + (μ2 − μ1)/(1 + J0/J)
+(`fit_saturating`, dotted) — and draw data and fits against log J (N = 100 runs
 are drawn, not fitted: they show the N-dependence).
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
@@ -157,6 +158,27 @@ def fit(rows, key, form):
         return None
 
 
+def fit_saturating(rows, key):
+    """μ = μ1 + (μ2 − μ1)/(1 + J0/J), the contact part of Boyer, Guazzelli & Pouliquen's law
+    (PRL 107, 188301, 2011), which levels off at μ2 where the power law μ_c + a J^n keeps rising:
+    our μ is the contact stress alone (docs/MODEL.md), and frictional μ flattens above J ≈ 0.2.
+    Returns (f, p, err, χ²/dof) as `fit` does, or None."""
+    from scipy.optimize import curve_fit
+
+    js = np.array([r["J"] for r in rows])
+    y = np.array([r[key] for r in rows])
+    e = np.array([max(r[key + "_err"], 1e-4) for r in rows])
+    f = lambda J, m1, m2, j0: m1 + (m2 - m1) / (1.0 + j0 / J)
+    try:
+        p, cov = curve_fit(f, js, y, p0=(y.min(), y.max(), 0.05), sigma=e, absolute_sigma=True,
+                           bounds=([0.0, 0.0, 1e-5], [5.0, 5.0, 10.0]), maxfev=20000)
+    except Exception as exc:
+        print(f"saturating fit of {key}: {exc}", file=sys.stderr)
+        return None
+    chi2 = float((((f(js, *p) - y) / e) ** 2).sum() / max(len(js) - 3, 1))
+    return f, p, np.sqrt(np.diag(cov)) * np.sqrt(max(chi2, 1.0)), chi2
+
+
 def between_run_variance(rows, key):
     """σ_b², the run-to-run variance beyond the runs' own block errors, pooled over every J
     with more than one steady run (one-way random effects, method of moments):
@@ -264,6 +286,15 @@ def main():
                     jj = np.logspace(np.log10(min(r["J"] for r in points)),
                                      np.log10(max(r["J"] for r in points)), 100)
                     ax.plot(jj, f(jj, *p), "-", color=colour, lw=1)
+                sat = fit_saturating(points, key) if key == "mu_sym" else None
+                if sat:
+                    f, p, err, chi2 = sat
+                    fits[f"{key} saturating, μp = {mu:g}"] = {
+                        "mu1": [p[0], err[0]], "mu2": [p[1], err[1]], "J0": [p[2], err[2]],
+                        "chi2_per_dof": chi2, "points": len(points), "runs": len(st),
+                    }
+                    ax.plot(jj, f(jj, *p), ":", color=colour, lw=1.5,
+                            label=f"μp = {mu}: μ1 + (μ2 − μ1)/(1 + J0/J)")
             law = reference.get(f"{key}, μp = {mu:g}")
             if law and points:
                 jj = np.logspace(np.log10(min(r["J"] for r in points)),
@@ -273,11 +304,16 @@ def main():
                 ax.plot(jj, y, "--", color=colour, lw=1,
                         label=f"μp = {mu}: {Path(compare).stem} at {shift:g} J")
         ax.set_xscale("log")
+        if key.startswith("mu"):
+            # Runs still opening hold μ far above the curve: keep the steady range in view.
+            top = max(r[key] for r in rows if r["steady"])
+            ax.set_ylim(0.0, 1.4 * top)
         ax.set_xlabel("J")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=7)
     fig.suptitle(f"steady shear, model.drag = {drag}, N = 300, k_n/P = 10³ "
-                 "(docs/validation/run_curves.sh)")
+                 "(docs/validation/run_curves.sh); solid: the paper's forms fitted; "
+                 "dotted (μ): μ1 + (μ2 − μ1)/(1 + J0/J)")
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
     (out_csv.with_suffix(".fits.json")).write_text(json.dumps(fits, indent=1))
@@ -300,10 +336,20 @@ def main():
     laws = ["| law | c (φ_c, Z_c, μ_c) | a | n | χ²/dof | J values (steady runs) "
             "| run-to-run σ_b (dof) |", "|---|---|---|---|---|---|---|"]
     for k, v in fits.items():
+        if "saturating" in k:
+            continue
         f = lambda p: f"{p[0]:.3g} ± {p[1]:.2g}" if p[1] == p[1] else f"{p[0]:.3g} (at its bound)"
         laws.append(f"| {k} | {f(v['c'])} | {f(v['a'])} | {f(v['n'])} | "
                     f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) | "
                     f"{v['between_run_sd'][0]:.2g} ({v['between_run_sd'][1]}) |")
+    sat = {k: v for k, v in fits.items() if "saturating" in k}
+    if sat:
+        laws += ["", "| law μ = μ1 + (μ2 − μ1)/(1 + J0/J) | μ1 | μ2 | J0 | χ²/dof | J values "
+                 "(steady runs) |", "|---|---|---|---|---|---|"]
+        for k, v in sat.items():
+            pm = lambda p: f"{p[0]:.3g} ± {p[1]:.2g}"
+            laws.append(f"| {k} | {pm(v['mu1'])} | {pm(v['mu2'])} | {pm(v['J0'])} | "
+                        f"{v['chi2_per_dof']:.2f} | {v['points']} ({v['runs']}) |")
     md += [""] + laws
     # The fitted points, one per J: the curves in numbers.
     laws += ["", "| μp | J | steady runs | φ | Z | μ (symmetric) |", "|---|---|---|---|---|---|"]
