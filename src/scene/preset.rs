@@ -16,7 +16,7 @@
 //!                stop drifting over the last window), presheared_strain (a fixed strain
 //!                instead, the first plan's rule), path, compression_stiffness,
 //!                preshear_stiffness (default: the target), resettle_stiffness (of the
-//!                settling after the pre-shear; default: the pre-shear's),
+//!                settling after the pre-shear; default: 10³, or the pre-shear's if softer),
 //!                compression_max_time,
 //!                stage_max_time, settle_max_time (caps, in f̄ t0: t0 times the drag law's mean force factor)
 //! [drive]        kind ("oscillatory" | "steady" | "none"), strain_amplitude, viscous_number
@@ -36,7 +36,9 @@
 //! together, so a key and its allowed range are read in one place.)
 
 use crate::core::params::{DragLaw, FluidDilation, FluidRotation, MAX_ASPECT_RATIO};
-use crate::core::preparation::{PackingSpec, PreshearStop, ScheduleOptions};
+use crate::core::preparation::{
+    DEFAULT_RESETTLE_STIFFNESS, PackingSpec, PreshearStop, ScheduleOptions,
+};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -177,7 +179,8 @@ pub struct PreparationSection {
     pub compression_stiffness: f64,
     /// k_n/P of the pre-shear stage; unset (the default), the target stiffness.
     pub preshear_stiffness: Option<f64>,
-    /// k_n/P of the settling after the pre-shear; unset (the default), the pre-shear's.
+    /// k_n/P of the settling after the pre-shear; unset, [`DEFAULT_RESETTLE_STIFFNESS`] (the
+    /// pre-shear's if that is softer).
     pub resettle_stiffness: Option<f64>,
     /// Cap of the dilute compression stage, in f̄ t0 (t0 of its stiffness).
     pub compression_max_time: f64,
@@ -633,7 +636,7 @@ impl Preset {
         ScheduleOptions {
             compression_stiffness: q.compression_stiffness,
             preshear_stiffness: q.preshear_stiffness.unwrap_or(f64::INFINITY),
-            resettle_stiffness: q.resettle_stiffness.unwrap_or(f64::INFINITY),
+            resettle_stiffness: q.resettle_stiffness.unwrap_or(DEFAULT_RESETTLE_STIFFNESS),
             compression_max_time_t0: q.compression_max_time,
             stage_max_time_t0: q.stage_max_time,
             settle_max_time_t0: q.settle_max_time,

@@ -202,15 +202,22 @@ pub struct ScheduleOptions {
     /// pre-shears at the target: a softer pre-shear leaves the arrested frictionless packing
     /// denser at the target, docs/MODEL-NOTES.md, "The pre-shear").
     pub preshear_stiffness: f64,
-    /// k_n/P of the settling after the pre-shear (the pre-shear's is used if it is softer; the
-    /// default, infinity, settles at the pre-shear's stiffness). A softer value takes the
-    /// compression's δt and cap, then ramps to the target: the recompaction is drag-limited, so
-    /// soft contacts (a longer t0) take fewer steps — but they leave a different packing (the
-    /// demo scene under the default drag law: φ 0.793 against 0.761 settled at the target, θ
-    /// 51° against 39°; docs/MODEL-NOTES.md, "The settling after the pre-shear"), so it is an
-    /// option, not the default.
+    /// k_n/P of the settling after the pre-shear (the pre-shear's is used if it is softer).
+    /// Below the pre-shear's, the settling takes the compression's δt and cap, then ramps to
+    /// the target: the recompaction is drag-limited, so soft contacts (a longer t0) take fewer
+    /// steps. The default is [`DEFAULT_RESETTLE_STIFFNESS`]; `f64::INFINITY` settles at the
+    /// pre-shear's stiffness.
     pub resettle_stiffness: f64,
 }
+
+/// The default k_n/P of the settling after the pre-shear, [`ScheduleOptions::resettle_stiffness`]
+/// (docs/MODEL-NOTES.md, "The settling after the pre-shear"). At the paper's 3×10⁴ and N = 100
+/// settling at 10³ and ramping back left the packing that settling at the target leaves, for
+/// both frictions (h within 0.25 %, S2 within 0.007, θ within 2°), in 8 (frictional) and 37
+/// (frictionless) times fewer steps; at N = 1000 settling at the target would take ≈ 10⁹ steps.
+/// Softer is not safe: at 30 the demo scene recompacted with 3 % overlaps and kept them (φ +0.03,
+/// θ 12° off). Targets at or below it settle at the target, as before.
+pub const DEFAULT_RESETTLE_STIFFNESS: f64 = 1e3;
 
 impl Default for ScheduleOptions {
     fn default() -> Self {
@@ -223,7 +230,7 @@ impl Default for ScheduleOptions {
             settle_max_time_t0: 3e4,
             soft_tolerance: 0.1,
             preshear_stiffness: f64::INFINITY,
-            resettle_stiffness: f64::INFINITY,
+            resettle_stiffness: DEFAULT_RESETTLE_STIFFNESS,
         }
     }
 }
@@ -499,5 +506,15 @@ mod tests {
         // A resettling stiffer than the pre-shear's is the pre-shear's.
         let stiff = ScheduleOptions { resettle_stiffness: 1e5, ..ScheduleOptions::default() };
         assert_eq!(preshear_schedule(&target, 0.1, stop, &stiff), at_target);
+        // At the paper's stiffness the default settles at 10³ and ramps back; infinity keeps
+        // the settling at the target.
+        let paper = ModelParams { stiffness: 3e4, ..ModelParams::default() };
+        let by_default = preshear_schedule(&paper, 0.1, stop, &ScheduleOptions::default());
+        let stiffness: Vec<f64> = by_default.iter().map(|s| s.stiffness).collect();
+        assert_eq!(stiffness, [3e4, 1e3, 1e4, 3e4], "settle at 10³, stiffen, settle at 3×10⁴");
+        let at_paper = ScheduleOptions { resettle_stiffness: f64::INFINITY, ..opts };
+        let stiffness: Vec<f64> =
+            preshear_schedule(&paper, 0.1, stop, &at_paper).iter().map(|s| s.stiffness).collect();
+        assert_eq!(stiffness, [3e4, 3e4, 3e4]);
     }
 }
