@@ -23,7 +23,8 @@ def main():
     runs_dir, out_md = Path(sys.argv[1]), Path(sys.argv[2])
     rows = []
     for d in sorted(runs_dir.iterdir()):
-        if not (d / "summary.json").exists():
+        # A preparation's record (preset and summary, no time series) is not a run to table.
+        if not (d / "summary.json").exists() or not any(d.glob("timeseries.csv*")):
             continue
         r = sc.analyse(d)
         r["k"] = stiffness(d)
