@@ -13,6 +13,11 @@ use arrest::viewer::worker::{WorkerConfig, WorkerHandle};
 use std::time::Duration;
 
 const WAIT: Duration = Duration::from_secs(120);
+/// How long a wait may take that includes preparing packings (the worker without a cache; the
+/// comparison, whose every switch of the differing parameter prepares two pre-sheared or random
+/// packings of 60 under the default drag law): ≈ 90 s on a free core of a 2-core machine, over
+/// 120 s while the rest of the suite runs beside it.
+const PREPARATION_WAIT: Duration = Duration::from_secs(600);
 
 fn quick() -> Preset {
     Preset::from_toml(builtin("quick").expect("quick preset"), &[]).expect("quick parses")
@@ -194,7 +199,7 @@ fn the_viewer_samples_the_headless_schedule() {
     };
     let w = WorkerHandle::spawn(config, || {}).expect("worker starts");
     let s = w
-        .wait_for(WAIT, |s| s.history.cycle_nematic_order.len() >= 2)
+        .wait_for(PREPARATION_WAIT, |s| s.history.cycle_nematic_order.len() >= 2)
         .expect("two cycles in the viewer");
     assert!(s.history.len() >= s2.len(), "{} viewer samples", s.history.len());
     for k in 0..s2.len() {
@@ -210,13 +215,14 @@ fn the_viewer_samples_the_headless_schedule() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Poll `state` until `accept` holds for the newest snapshots of all its simulations.
+/// Poll `state` until `accept` holds for the newest snapshots of all its simulations (within
+/// [`PREPARATION_WAIT`]: a change of the comparison prepares its sides again).
 fn until(
     state: &mut arrest::viewer::ViewerState,
     what: &str,
     accept: impl Fn(&[&Snapshot]) -> bool,
 ) {
-    let end = std::time::Instant::now() + WAIT;
+    let end = std::time::Instant::now() + PREPARATION_WAIT;
     while std::time::Instant::now() < end {
         state.poll();
         let latest: Vec<&Snapshot> = state.sims.iter().filter_map(|s| s.latest.as_ref()).collect();
