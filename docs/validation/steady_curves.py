@@ -8,7 +8,7 @@ the paper's constitutive forms φ = φ_c − a_φ J^{1/n_φ}, Z = Z_c − a_Z J^
 runs that reached a steady state at N = 300 — one point per J, its error that of a mean of runs
 each off by its block error and by a run-to-run scatter σ_b pooled over the J values with
 several runs (`between_run_variance`) — and, for μ, the saturating form μ1 + (μ2 − μ1)/(1 + J0/J)
-(`fit_saturating`, dotted) — and draw data and fits against log J (N = 100 runs
+(`fit` with form "saturating", dotted) — and draw data and fits against log J (N = 100 runs
 are drawn, not fitted: they show the N-dependence).
 
 Steady state: the earliest start s0 (on a grid of 2 % of the run) such that over [s0, end]
@@ -136,10 +136,17 @@ def fit(rows, key, form):
         f = lambda J, c, a, n: c - a * J ** (1.0 / n)
         p0 = (y.max() + 0.02, (y.max() - y.min()) * 2, 2.0)
         bounds = ([y.max() - 0.05, 0.0, 0.3], [y.max() + 2.0, 100.0, 10.0])
-    else:  # y = c + a J^{n}
+    elif form == "plus":  # y = c + a J^{n}
         f = lambda J, c, a, n: c + a * J**n
         p0 = (y.min() * 0.8, (y.max() - y.min()) * 2, 0.5)
         bounds = ([-0.5, 0.0, 0.05], [y.min() + 0.05, 100.0, 3.0])
+    else:  # "saturating": μ = μ1 + (μ2 − μ1)/(1 + J0/J), the contact part of Boyer,
+        # Guazzelli & Pouliquen's law (PRL 107, 188301, 2011), which levels off at μ2 where the
+        # power law keeps rising: our μ is the contact stress alone (docs/MODEL.md), and
+        # frictional μ flattens above J ≈ 0.2.
+        f = lambda J, m1, m2, j0: m1 + (m2 - m1) / (1.0 + j0 / J)
+        p0 = (y.min(), y.max(), 0.05)
+        bounds = ([0.0, 0.0, 1e-5], [5.0, 5.0, 10.0])
     try:
         p, cov = curve_fit(f, js, y, p0=p0, sigma=e, absolute_sigma=True, bounds=bounds,
                            maxfev=20000)
@@ -156,27 +163,6 @@ def fit(rows, key, form):
     except Exception as exc:  # too few points or no convergence
         print(f"fit of {key}: {exc}", file=sys.stderr)
         return None
-
-
-def fit_saturating(rows, key):
-    """μ = μ1 + (μ2 − μ1)/(1 + J0/J), the contact part of Boyer, Guazzelli & Pouliquen's law
-    (PRL 107, 188301, 2011), which levels off at μ2 where the power law μ_c + a J^n keeps rising:
-    our μ is the contact stress alone (docs/MODEL.md), and frictional μ flattens above J ≈ 0.2.
-    Returns (f, p, err, χ²/dof) as `fit` does, or None."""
-    from scipy.optimize import curve_fit
-
-    js = np.array([r["J"] for r in rows])
-    y = np.array([r[key] for r in rows])
-    e = np.array([max(r[key + "_err"], 1e-4) for r in rows])
-    f = lambda J, m1, m2, j0: m1 + (m2 - m1) / (1.0 + j0 / J)
-    try:
-        p, cov = curve_fit(f, js, y, p0=(y.min(), y.max(), 0.05), sigma=e, absolute_sigma=True,
-                           bounds=([0.0, 0.0, 1e-5], [5.0, 5.0, 10.0]), maxfev=20000)
-    except Exception as exc:
-        print(f"saturating fit of {key}: {exc}", file=sys.stderr)
-        return None
-    chi2 = float((((f(js, *p) - y) / e) ** 2).sum() / max(len(js) - 3, 1))
-    return f, p, np.sqrt(np.diag(cov)) * np.sqrt(max(chi2, 1.0)), chi2
 
 
 def between_run_variance(rows, key):
@@ -274,6 +260,8 @@ def main():
                         label=f"μp = {mu} (not steady)")
             points = by_viscous_number(st, key)
             if len(points) >= 4:
+                jj = np.logspace(np.log10(min(r["J"] for r in points)),
+                                 np.log10(max(r["J"] for r in points)), 100)
                 res = fit(points, key, form)
                 if res:
                     f, p, err, chi2 = res
@@ -283,10 +271,8 @@ def main():
                         "chi2_per_dof": chi2, "points": len(points), "runs": len(st),
                         "between_run_sd": [float(np.sqrt(var_b)), dof_b],
                     }
-                    jj = np.logspace(np.log10(min(r["J"] for r in points)),
-                                     np.log10(max(r["J"] for r in points)), 100)
                     ax.plot(jj, f(jj, *p), "-", color=colour, lw=1)
-                sat = fit_saturating(points, key) if key == "mu_sym" else None
+                sat = fit(points, key, "saturating") if key == "mu_sym" else None
                 if sat:
                     f, p, err, chi2 = sat
                     fits[f"{key} saturating, μp = {mu:g}"] = {

@@ -36,9 +36,7 @@
 //! together, so a key and its allowed range are read in one place.)
 
 use crate::core::params::{DragLaw, FluidDilation, FluidRotation, MAX_ASPECT_RATIO};
-use crate::core::preparation::{
-    DEFAULT_RESETTLE_STIFFNESS, PackingSpec, PreshearStop, ScheduleOptions,
-};
+use crate::core::preparation::{PackingSpec, PreshearStop, ScheduleOptions};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -179,8 +177,8 @@ pub struct PreparationSection {
     pub compression_stiffness: f64,
     /// k_n/P of the pre-shear stage; unset (the default), the target stiffness.
     pub preshear_stiffness: Option<f64>,
-    /// k_n/P of the settling after the pre-shear; unset, [`DEFAULT_RESETTLE_STIFFNESS`] (the
-    /// pre-shear's if that is softer).
+    /// k_n/P of the settling after the pre-shear; unset, [`ScheduleOptions`]'s default
+    /// ([`crate::core::preparation::DEFAULT_RESETTLE_STIFFNESS`]; the pre-shear's if softer).
     pub resettle_stiffness: Option<f64>,
     /// Cap of the dilute compression stage, in f̄ t0 (t0 of its stiffness).
     pub compression_max_time: f64,
@@ -633,10 +631,12 @@ impl Preset {
     /// Schedule options of the preparation.
     pub fn schedule(&self) -> ScheduleOptions {
         let q = &self.preparation;
+        // An unset stiffness is the schedule's own default: one source for it.
+        let o = ScheduleOptions::default();
         ScheduleOptions {
             compression_stiffness: q.compression_stiffness,
-            preshear_stiffness: q.preshear_stiffness.unwrap_or(f64::INFINITY),
-            resettle_stiffness: q.resettle_stiffness.unwrap_or(DEFAULT_RESETTLE_STIFFNESS),
+            preshear_stiffness: q.preshear_stiffness.unwrap_or(o.preshear_stiffness),
+            resettle_stiffness: q.resettle_stiffness.unwrap_or(o.resettle_stiffness),
             compression_max_time_t0: q.compression_max_time,
             stage_max_time_t0: q.stage_max_time,
             settle_max_time_t0: q.settle_max_time,
@@ -718,6 +718,22 @@ mod tests {
         assert_eq!(p.particles.count, 1000);
         assert_eq!(p.contact.stiffness, 3e4);
         assert_eq!(p.drive(), Drive::Oscillatory { strain_amplitude: 0.1, viscous_number: 0.1 });
+    }
+
+    #[test]
+    fn the_paper_presets_settle_after_the_preshear_at_the_default_resettle_stiffness() {
+        // The eight presets at k_n/P = 3×10⁴ that pre-shear name no resettle_stiffness: they
+        // settle at 10³ and ramp back (docs/MODEL-NOTES.md, "The settling after the pre-shear").
+        use crate::core::preparation::preshear_schedule;
+        for name in ["fig1-frictional-presheared", "osc-g0-10-frictionless-presheared"] {
+            let toml = crate::scene::builtin::builtin(name).unwrap();
+            let p = Preset::from_toml(toml, &[]).unwrap();
+            assert_eq!(p.preparation.resettle_stiffness, None, "{name}");
+            let stages =
+                preshear_schedule(&p.model_params(), 0.1, p.preshear_stop(), &p.schedule());
+            let k: Vec<f64> = stages.iter().map(|s| s.stiffness).collect();
+            assert_eq!(k, [3e4, 1e3, 1e4, 3e4], "{name}");
+        }
     }
 
     #[test]
