@@ -31,18 +31,34 @@ use super::lanes::LANES;
 use super::parallel;
 use super::state::Dof;
 
-/// Contact force and torques of one pair at one evaluation (zero if not in contact): the part
-/// the force gather reads.
+/// The contact force and torque on one particle of a pair at one evaluation: what the force
+/// gather adds for it. 32 bytes, so that an entry is one aligned vector load.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PairForce {
-    /// Force on i from j, x.
+#[repr(C, align(32))]
+pub struct SideForce {
+    /// Force, x.
     pub fx: f64,
-    /// Force on i from j, y.
+    /// Force, y.
     pub fy: f64,
-    /// Torque on i.
-    pub torque_i: f64,
-    /// Torque on j.
-    pub torque_j: f64,
+    /// Torque.
+    pub torque: f64,
+}
+
+/// Contact force and torques of one pair at one evaluation, as the two particles receive them:
+/// `[on i, on j]`, with (f_x, f_y, τ_i) on i and (−f_x, −f_y, τ_j) on j. The negations are
+/// exact, so the gather adds plain entries (indexed by the incidence list's `2·pair + side`)
+/// and sums exactly what subtracting i's force would.
+pub type PairForce = [SideForce; 2];
+
+/// The forces of a pair not in contact: the j side holds the zeros' negations, which is what
+/// the j side of any force is.
+pub const NO_FORCE: PairForce =
+    [SideForce { fx: 0.0, fy: 0.0, torque: 0.0 }, SideForce { fx: -0.0, fy: -0.0, torque: 0.0 }];
+
+/// The pair force with (f_x, f_y) on i and torques τ_i, τ_j.
+#[inline(always)]
+pub fn pair_force(fx: f64, fy: f64, torque_i: f64, torque_j: f64) -> PairForce {
+    [SideForce { fx, fy, torque: torque_i }, SideForce { fx: -fx, fy: -fy, torque: torque_j }]
 }
 
 /// Geometry of one contact at one evaluation; meaningful only when the pair's warm start says
@@ -70,7 +86,7 @@ pub struct PairContact {
 /// Everything one evaluation writes per pair.
 #[derive(Clone, Debug, Default)]
 pub struct StageBuffers {
-    /// Forces and torques.
+    /// Forces and torques, per pair and side ([`PairForce`]).
     pub force: Vec<PairForce>,
     /// Contact geometry (valid where `warm[k].in_contact()`).
     pub contact: Vec<PairContact>,
@@ -85,7 +101,7 @@ pub struct StageBuffers {
 impl StageBuffers {
     /// Size the buffers for `n` pairs.
     pub fn resize(&mut self, n: usize) {
-        self.force.resize(n, PairForce::default());
+        self.force.resize(n, NO_FORCE);
         self.contact.resize(n, PairContact::default());
         self.warm.resize(n, PairWarmStart::COLD);
         self.start.resize(n, [0.0; 2]);
@@ -322,7 +338,7 @@ impl PairPass<'_> {
                 let reach = bi.a + bj.a;
                 if rx * rx + ry * ry >= reach * reach {
                     // Bounding circles apart.
-                    out.force[off] = PairForce::default();
+                    out.force[off] = NO_FORCE;
                     out.warm_out[off] = warm_in.opened();
                     continue;
                 }
@@ -384,7 +400,7 @@ impl PairPass<'_> {
     ) {
         out.warm_out[off] = warm;
         let Some(g) = geometry else {
-            out.force[off] = PairForce::default();
+            out.force[off] = NO_FORCE;
             return;
         };
         let report = &mut out.report;
@@ -434,7 +450,7 @@ impl PairPass<'_> {
         // (c − r_i) × f on i; (c − r_j) × (−f) on j with c − r_j = (c − r_i) − r.
         let torque_i = g.cx * fy - g.cy * fx;
         let torque_j = (g.cy - ry) * fx - (g.cx - rx) * fy;
-        out.force[off] = PairForce { fx, fy, torque_i, torque_j };
+        out.force[off] = pair_force(fx, fy, torque_i, torque_j);
         out.contact[off] = c;
         // Largest δn/(b_i + b_j), dividing only when it grows.
         let scale = self.bodies[i].b + self.bodies[j].b;

@@ -54,7 +54,7 @@ impl<'a> Evaluated<'a> {
         (0..pairs.len()).filter(|&k| stage.warm[k].in_contact()).map(move |k| {
             let i = pairs.i[k] as usize;
             let j = pairs.j[k] as usize;
-            let (c, f) = (&stage.contact[k], &stage.force[k]);
+            let (c, f) = (&stage.contact[k], &stage.force[k][0]);
             ContactView {
                 i,
                 j,

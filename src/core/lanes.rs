@@ -41,6 +41,13 @@ impl F4 {
         F4([v; LANES])
     }
 
+    /// The first [`LANES`] values of `s` (one bounds check, one vector load).
+    #[inline(always)]
+    pub fn load(s: &[f64]) -> F4 {
+        let s = &s[..LANES];
+        F4([s[0], s[1], s[2], s[3]])
+    }
+
     /// Lanewise square root (correctly rounded, as `f64::sqrt`).
     #[inline(always)]
     pub fn sqrt(self) -> F4 {

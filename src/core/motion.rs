@@ -10,7 +10,7 @@
 //! re-derived from θ at every pair-list rebuild. The formulas are written once, generic over
 //! [`Lane`], for the scalar path and the lanes of four particles.
 
-use super::contact_law::PairForce;
+use super::contact_law::SideForce;
 use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
@@ -86,30 +86,30 @@ pub fn body_of(p: &Pose, a: f64, b: f64) -> Ellipse {
 }
 
 /// Sum of the contact forces and torques on particle p over its incident pairs, in pair order
-/// (the same order whatever the thread count). Pairs not in contact contribute exact zeros.
+/// (the same order whatever the thread count), from the per-side entries of the pair pass
+/// (`force` is [`StageBuffers::force`](super::contact_law::StageBuffers) flattened: entry
+/// `2·pair + side`, as the incidence list names them). Pairs not in contact contribute exact
+/// zeros.
 ///
-/// Branch-free: whether p is a pair's i or j is random along the list, so a branch on it cannot
-/// be predicted (measured: particle passes 84.5 → 75.6 µs per step, docs/BENCHMARKS.md). On the
-/// j side the force is added with its sign bit flipped, which is `f − o` exactly (IEEE
-/// subtraction is addition of the negation).
+/// Branch-free and without selection: the j side's entry already holds the negated force
+/// ([`PairForce`](super::contact_law::PairForce)), so whether p is a pair's i or j (random
+/// along the list) costs nothing here.
 #[inline]
-pub fn gather(force: &[PairForce], pairs: &PairList, p: usize) -> Dof {
+pub fn gather(force: &[SideForce], pairs: &PairList, p: usize) -> Dof {
     let mut f = Dof::default();
     for &e in pairs.incident(p) {
-        let o = &force[(e >> 1) as usize];
-        let side = (e & 1) as usize;
-        let flip = (side as u64) << 63;
-        f.x += f64::from_bits(o.fx.to_bits() ^ flip);
-        f.y += f64::from_bits(o.fy.to_bits() ^ flip);
-        f.theta += [o.torque_i, o.torque_j][side];
+        let o = &force[e as usize];
+        f.x += o.fx;
+        f.y += o.fy;
+        f.theta += o.torque;
     }
     f
 }
 
 /// Inputs of a particle pass over the mobile particles.
 pub struct ParticlePass<'a> {
-    /// Pair forces of the evaluated stage.
-    pub force: &'a [PairForce],
+    /// Pair forces of the evaluated stage, per side (flattened [`StageBuffers::force`](super::contact_law::StageBuffers)).
+    pub force: &'a [SideForce],
     /// Pair list (for its incidence).
     pub pairs: &'a PairList,
     /// External forces and torques (tests).
@@ -219,10 +219,10 @@ impl ParticlePass<'_> {
             }
             let q = &pose[o..o + LANES];
             let (ux, uy, omega) = self.velocity(
-                load(&|l| self.translational_scale[base + o + l]),
+                F4::load(&self.translational_scale[base + o..]),
                 (load(&|l| force[l].x), load(&|l| force[l].y), load(&|l| force[l].theta)),
                 (load(&|l| q[l].y), load(&|l| q[l].cos), load(&|l| q[l].sin)),
-                load(&|l| self.rotational_mobility[base + o + l]),
+                F4::load(&self.rotational_mobility[base + o..]),
             );
             for l in 0..LANES {
                 vel[o + l] = Dof { x: ux.0[l], y: uy.0[l], theta: omega.0[l] };
@@ -263,7 +263,7 @@ impl ParticlePass<'_> {
                 pose[o + l] =
                     Pose { x: x.0[l], y: y.0[l], theta: theta.0[l], cos: cos.0[l], sin: sin.0[l] };
             }
-            let a = load(&|l| self.a[base + o + l]);
+            let a = F4::load(&self.a[base + o..]);
             if self.discs {
                 for l in 0..LANES {
                     bodies[o + l].x = x.0[l];
@@ -291,7 +291,7 @@ impl ParticlePass<'_> {
                     x - load(&|l| self.ref_pos[base + o + l].0),
                     y - load(&|l| self.ref_pos[base + o + l].1),
                 );
-                let turned = (theta - load(&|l| self.ref_theta[base + o + l])).abs();
+                let turned = (theta - F4::load(&self.ref_theta[base + o..])).abs();
                 let d2 = boundary_displacement2(dx * dx + dy * dy, turned, a, self.discs);
                 for l in 0..LANES {
                     if d2.0[l] > report.max_displacement2 {
