@@ -23,8 +23,8 @@ use super::geometry::broad_phase::PairList;
 #[cfg(target_arch = "x86_64")]
 use super::geometry::narrow_phase::warm_normals_x4_avx2;
 use super::geometry::narrow_phase::{
-    ContactGeometry, PairWarmStart, WarmLanesIn, WarmLanesOut, contact_discs, contact_ellipses,
-    warm_normals_x4,
+    ContactGeometry, PairWarmStart, WarmLanesIn, WarmLanesOut, apart_at, contact_discs,
+    contact_ellipses, warm_normals_x4,
 };
 use super::guards::PassReport;
 use super::lanes::LANES;
@@ -161,6 +161,14 @@ pub trait Shape {
     /// that is not converged must be solved with [`Shape::contact`].
     #[inline(always)]
     fn warm_contacts<const AVX2: bool>(_inputs: &[WarmLanesIn], _out: &mut [WarmLanesOut]) {}
+
+    /// Whether a pair out of contact at its last evaluation, which left `lambda` ∈ (0, 1), is
+    /// proven apart at that λ ([`apart_at`]): then [`Shape::contact`] would return
+    /// `(PairWarmStart::apart(lambda), None)`, and the caller writes that without solving.
+    #[inline(always)]
+    fn apart_at_last(_bi: &Ellipse, _bj: &Ellipse, _rx: f64, _ry: f64, _lambda: f64) -> bool {
+        false
+    }
 }
 
 /// Discs: δ = r_i + r_j − |r| exactly, no warm start needed.
@@ -186,6 +194,11 @@ impl Shape for Discs {
 
 impl Shape for Ellipses {
     const BATCH_WARM: bool = true;
+
+    #[inline(always)]
+    fn apart_at_last(bi: &Ellipse, bj: &Ellipse, rx: f64, ry: f64, lambda: f64) -> bool {
+        apart_at(bi, bj, rx, ry, lambda)
+    }
 
     #[inline(always)]
     fn warm_contacts<const AVX2: bool>(inputs: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
@@ -347,6 +360,14 @@ impl PairPass<'_> {
                     queue_rx[queued] = rx;
                     queue_ry[queued] = ry;
                     queued += 1;
+                    continue;
+                }
+                // Out of contact at the last evaluation and still apart at its λ: the common
+                // case for a listed pair out of contact, decided by one evaluation of F.
+                let lambda = warm_in.lambda();
+                if lambda > 0.0 && lambda < 1.0 && S::apart_at_last(bi, bj, rx, ry, lambda) {
+                    out.force[off] = NO_FORCE;
+                    out.warm_out[off] = PairWarmStart::apart(lambda);
                     continue;
                 }
                 let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);

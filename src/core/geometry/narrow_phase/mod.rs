@@ -136,6 +136,76 @@ pub struct PerramWertheim {
     pub iterations: u32,
 }
 
+/// What the Perram–Wertheim function needs of one body: its shape matrix and √det M = a b.
+#[derive(Clone, Copy, Debug, Default)]
+struct PwBody<T> {
+    m11: T,
+    m12: T,
+    m22: T,
+    ab: T,
+}
+
+impl PwBody<f64> {
+    /// Of one ellipse.
+    #[inline(always)]
+    fn of(e: &Ellipse) -> Self {
+        PwBody { m11: e.m11, m12: e.m12, m22: e.m22, ab: e.a * e.b }
+    }
+}
+
+/// F(λ) = λ(1−λ) q(λ)/D(λ) with q(λ) = rᵀ adj(C) r = (1−λ) q_i + λ q_j linear and D(λ) = det C
+/// = (1−λ)² det M_i + λ² det M_j + λ(1−λ) x quadratic in λ, C = (1−λ)M_i + λM_j. Written once
+/// once for [`perram_wertheim`] and [`apart_at`].
+#[derive(Clone, Copy, Debug)]
+struct PwCoefficients<T> {
+    qi: T,
+    qj: T,
+    di: T,
+    dj: T,
+    x: T,
+}
+
+impl<T: Lane> PwCoefficients<T>
+where
+    f64: Mul<T, Output = T> + Sub<T, Output = T> + Div<T, Output = T>,
+{
+    /// The coefficients for bodies i, j with r = r_j − r_i (q_i = rᵀ adj(M_i) r, as
+    /// [`Ellipse::adj_quad`]; det M = (ab)², as [`Ellipse::det`]).
+    #[inline(always)]
+    fn of(i: &PwBody<T>, j: &PwBody<T>, rx: T, ry: T) -> Self {
+        let adj_quad = |m: &PwBody<T>| m.m22 * rx * rx - 2.0 * m.m12 * rx * ry + m.m11 * ry * ry;
+        PwCoefficients {
+            qi: adj_quad(i),
+            qj: adj_quad(j),
+            di: i.ab * i.ab,
+            dj: j.ab * j.ab,
+            x: i.m11 * j.m22 + i.m22 * j.m11 - 2.0 * i.m12 * j.m12,
+        }
+    }
+
+    /// (1 − λ, q(λ), D(λ), F(λ)).
+    #[inline(always)]
+    fn value(&self, lambda: T) -> (T, T, T, T) {
+        let l1 = 1.0 - lambda;
+        let q = l1 * self.qi + lambda * self.qj;
+        let d = l1 * l1 * self.di + lambda * lambda * self.dj + lambda * l1 * self.x;
+        (l1, q, d, lambda * l1 * q / d)
+    }
+}
+
+/// Whether F(λ) ≥ 1 for ellipses i, j with r = r_j − r_i at λ ∈ (0, 1): the first evaluation of
+/// [`perram_wertheim`] started at λ, in the same arithmetic, which proves the pair apart. For a
+/// pair whose warm start is `PairWarmStart::apart(λ)`, [`contact_ellipses`] then returns
+/// `(PairWarmStart::apart(λ), None)` whichever way it gets there (its centre-line test, or
+/// Perram–Wertheim stopping at that first evaluation), so a caller may write that result
+/// without calling it: the same bits for one evaluation of F instead of the centre-line test
+/// and the solver's set-up. Listed pairs out of contact mostly stay so between evaluations.
+#[inline(always)]
+pub fn apart_at(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, lambda: f64) -> bool {
+    let c = PwCoefficients::of(&PwBody::of(ei), &PwBody::of(ej), rx, ry);
+    c.value(lambda).3 >= 1.0
+}
+
 /// Maximise the Perram–Wertheim function for ellipses i, j with r = r_j − r_i, starting from λ0
 /// (clamped into (0, 1)). Stops as soon as some F(λ) ≥ 1 proves separation.
 pub fn perram_wertheim(
@@ -145,12 +215,8 @@ pub fn perram_wertheim(
     ry: f64,
     lambda0: f64,
 ) -> PerramWertheim {
-    // F(λ) = λ(1−λ) q(λ)/D(λ) with q(λ) = rᵀ adj(C) r linear and D(λ) = det C quadratic in λ.
-    let qi = ei.adj_quad(rx, ry);
-    let qj = ej.adj_quad(rx, ry);
-    let di = ei.det();
-    let dj = ej.det();
-    let x = ei.m11 * ej.m22 + ei.m22 * ej.m11 - 2.0 * ei.m12 * ej.m12;
+    let c = PwCoefficients::of(&PwBody::of(ei), &PwBody::of(ej), rx, ry);
+    let PwCoefficients { qi, qj, di, dj, x } = c;
     let dq = qj - qi;
     let dd2 = 2.0 * (di + dj - x); // D''
     let mut lo = 0.0_f64;
@@ -160,10 +226,8 @@ pub fn perram_wertheim(
     let mut iterations = 0;
     while iterations < PW_MAX_ITERATIONS {
         iterations += 1;
-        let l1 = 1.0 - lambda;
-        let q = l1 * qi + lambda * qj;
-        let d = l1 * l1 * di + lambda * lambda * dj + lambda * l1 * x;
-        value = lambda * l1 * q / d;
+        let (l1, q, d, f) = c.value(lambda);
+        value = f;
         if value >= 1.0 {
             return PerramWertheim { lambda, value, overlap: false, iterations };
         }

@@ -176,3 +176,43 @@ fn the_root_free_centre_line_test_agrees_with_the_rooted_one() {
     assert_eq!(centre_line_verdict(f64::NAN, 1.0, 1.0), None);
     assert_eq!(centre_line_verdict(0.0, 0.0, 0.0), Some(rooted(0.0, 0.0, 0.0)));
 }
+
+/// A pair proven apart at its last λ by [`apart_at`] gets from the full solver exactly what the
+/// pair pass then writes without solving, `(PairWarmStart::apart(λ), None)`: random pairs near
+/// touching (within their bounding circles, apart or overlapping), each with the λ of a solve a
+/// little earlier, as the pair pass sees them one step later.
+#[test]
+fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
+    use crate::core::rng::Rng;
+    let mut rng = Rng::new(23);
+    let (mut proven, mut near) = (0, 0);
+    for _ in 0..20_000 {
+        let ei =
+            Ellipse::new(0.0, 0.0, rng.range(0.5, 1.5), rng.range(0.2, 0.5), rng.range(-3.0, 3.0));
+        let (a, b) = (rng.range(0.5, 1.5), rng.range(0.2, 0.5));
+        let dir = rng.range(-3.0, 3.0);
+        let dist = rng.range(0.3, 1.0) * (ei.a + a);
+        let (rx, ry) = (dist * dir.cos(), dist * dir.sin());
+        let tj = rng.range(-3.0, 3.0);
+        let ej = Ellipse::new(rx, ry, a, b, tj);
+        let (warm, g) = contact_ellipses(&ei, &ej, rx, ry, PairWarmStart::COLD);
+        let lambda = warm.lambda();
+        if g.is_some() || !(lambda > 0.0 && lambda < 1.0) {
+            continue;
+        }
+        // One step later: moved and turned a little, towards or away.
+        let step = rng.range(-1e-2, 1e-2);
+        let (rx, ry) = (rx * (1.0 + step), ry);
+        let ej = Ellipse::new(rx, ry, a, b, tj + step);
+        near += 1;
+        let solved = contact_ellipses(&ei, &ej, rx, ry, warm);
+        if apart_at(&ei, &ej, rx, ry, lambda) {
+            proven += 1;
+            let expected = PairWarmStart::apart(lambda).to_words().map(f64::to_bits);
+            assert_eq!(solved.0.to_words().map(f64::to_bits), expected);
+            assert!(solved.1.is_none());
+        }
+    }
+    // Most such pairs are decided by the one evaluation (else it would buy nothing).
+    assert!(proven > near * 3 / 4, "{proven} of {near}");
+}
