@@ -334,44 +334,51 @@ impl PairPass<'_> {
         let mut queue = [0_u32; BLOCK];
         let mut queue_rx = [0.0_f64; BLOCK];
         let mut queue_ry = [0.0_f64; BLOCK];
+        let mut queue_scale = [0.0_f64; BLOCK];
         let mut inputs = [WarmLanesIn::default(); BLOCK / LANES];
         let mut solved = [WarmLanesOut::default(); BLOCK / LANES];
         let len = out.force.len();
+        // This range's part of the pair list, indexed by the offset in the range.
+        let (pi, pj) = (&self.pairs.i[base..base + len], &self.pairs.j[base..base + len]);
+        let shift = &self.pairs.shift[base..base + len];
+        let warm_in = &self.warm_in[base..base + len];
         let mut start = 0;
         while start < len {
             let end = (start + BLOCK).min(len);
             let mut queued = 0;
             for off in start..end {
-                let k = base + off;
-                let bi = &self.bodies[self.pairs.i[k] as usize];
-                let bj = &self.bodies[self.pairs.j[k] as usize];
-                let rx = bj.x + self.pairs.shift[k] - bi.x;
+                let (i, j) = (pi[off] as usize, pj[off] as usize);
+                let (bi, bj) = (&self.bodies[i], &self.bodies[j]);
+                let rx = bj.x + shift[off] - bi.x;
                 let ry = bj.y - bi.y;
-                let warm_in = self.warm_in[k];
+                let warm = warm_in[off];
                 let reach = bi.a + bj.a;
                 if rx * rx + ry * ry >= reach * reach {
                     // Bounding circles apart.
                     out.force[off] = NO_FORCE;
-                    out.warm_out[off] = warm_in.opened();
+                    out.warm_out[off] = warm.opened();
                     continue;
                 }
-                if S::BATCH_WARM && warm_in.in_contact() {
+                let scale = bi.b + bj.b;
+                if S::BATCH_WARM && warm.in_contact() {
                     queue[queued] = off as u32;
                     queue_rx[queued] = rx;
                     queue_ry[queued] = ry;
+                    queue_scale[queued] = scale;
                     queued += 1;
                     continue;
                 }
                 // Out of contact at the last evaluation and still apart at its λ: the common
                 // case for a listed pair out of contact, decided by one evaluation of F.
-                let lambda = warm_in.lambda();
+                let lambda = warm.lambda();
                 if lambda > 0.0 && lambda < 1.0 && S::apart_at_last(bi, bj, rx, ry, lambda) {
                     out.force[off] = NO_FORCE;
                     out.warm_out[off] = PairWarmStart::apart(lambda);
                     continue;
                 }
-                let (warm, geometry) = S::contact(bi, bj, rx, ry, warm_in);
-                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, &mut out);
+                let (warm, geometry) = S::contact(bi, bj, rx, ry, warm);
+                let at = PairAt { k: base + off, off, i, j, rx, ry, scale };
+                self.finish::<FRICTION>(at, warm, geometry, &mut out);
             }
             // The block's warm contacts, LANES at a time; a short last group repeats its
             // first pair in the spare lanes (computed, never used).
@@ -383,22 +390,21 @@ impl PairPass<'_> {
             for (g, lanes) in inputs[..groups].iter_mut().enumerate() {
                 for l in 0..LANES {
                     let q = slot(g, l);
-                    let k = base + queue[q] as usize;
-                    let bi = &self.bodies[self.pairs.i[k] as usize];
-                    let bj = &self.bodies[self.pairs.j[k] as usize];
-                    lanes.set(l, bi, bj, queue_rx[q], queue_ry[q], self.warm_in[k].normal());
+                    let off = queue[q] as usize;
+                    let bi = &self.bodies[pi[off] as usize];
+                    let bj = &self.bodies[pj[off] as usize];
+                    lanes.set(l, bi, bj, queue_rx[q], queue_ry[q], warm_in[off].normal());
                 }
             }
             S::warm_contacts::<AVX2>(&inputs[..groups], &mut solved[..groups]);
             for q in 0..queued {
                 let (off, rx, ry) = (queue[q] as usize, queue_rx[q], queue_ry[q]);
-                let k = base + off;
+                let (i, j) = (pi[off] as usize, pj[off] as usize);
                 let (warm, geometry) = solved[q / LANES].lane(q % LANES).unwrap_or_else(|| {
-                    let bi = &self.bodies[self.pairs.i[k] as usize];
-                    let bj = &self.bodies[self.pairs.j[k] as usize];
-                    S::contact(bi, bj, rx, ry, self.warm_in[k])
+                    S::contact(&self.bodies[i], &self.bodies[j], rx, ry, warm_in[off])
                 });
-                self.finish::<FRICTION>(k, off, rx, ry, warm, geometry, &mut out);
+                let at = PairAt { k: base + off, off, i, j, rx, ry, scale: queue_scale[q] };
+                self.finish::<FRICTION>(at, warm, geometry, &mut out);
             }
             start = end;
         }
@@ -411,14 +417,12 @@ impl PairPass<'_> {
     #[allow(clippy::too_many_arguments)]
     fn finish<const FRICTION: bool>(
         &self,
-        k: usize,
-        off: usize,
-        rx: f64,
-        ry: f64,
+        at: PairAt,
         warm: PairWarmStart,
         geometry: Option<ContactGeometry>,
         out: &mut PairOut<'_>,
     ) {
+        let PairAt { k, off, i, j, rx, ry, scale } = at;
         out.warm_out[off] = warm;
         let Some(g) = geometry else {
             out.force[off] = NO_FORCE;
@@ -441,8 +445,6 @@ impl PairPass<'_> {
             cy: g.cy,
             spring: 0.0,
         };
-        let i = self.pairs.i[k] as usize;
-        let j = self.pairs.j[k] as usize;
         if FRICTION {
             let xi = match &self.springs {
                 SpringInput::None => 0.0,
@@ -474,7 +476,6 @@ impl PairPass<'_> {
         out.force[off] = pair_force(fx, fy, torque_i, torque_j);
         out.contact[off] = c;
         // Largest δn/(b_i + b_j), dividing only when it grows.
-        let scale = self.bodies[i].b + self.bodies[j].b;
         if g.overlap > report.max_overlap_ratio * scale {
             report.max_overlap_ratio = g.overlap / scale;
         }
@@ -482,6 +483,19 @@ impl PairPass<'_> {
             report.nonfinite = true;
         }
     }
+}
+
+/// Where a pair's result goes and what its finish needs of the classification: pair k, at `off`
+/// in the range, of particles i and j, with r = r_j − r_i and b_i + b_j.
+#[derive(Clone, Copy)]
+struct PairAt {
+    k: usize,
+    off: usize,
+    i: usize,
+    j: usize,
+    rx: f64,
+    ry: f64,
+    scale: f64,
 }
 
 /// Pairs per block of a pair range (the warm contacts of a block are batched).
@@ -535,23 +549,31 @@ pub fn commit_springs(
     dt: f64,
 ) {
     parallel::for_each(springs, |base, springs| {
+        // This range's part of the pair list and the stage buffers, indexed by the offset.
+        let range = base..base + springs.len();
+        let (pi, pj) = (&pairs.i[range.clone()], &pairs.j[range.clone()]);
+        let warm0 = &stage0.warm[range.clone()];
+        let stage1 = stage1.map(|(s1, v1)| {
+            let r = range.clone();
+            ((&s1.warm[r.clone()], &s1.contact[r.clone()], &s1.start[r]), v1)
+        });
         for (off, xi) in springs.iter_mut().enumerate() {
             let k = base + off;
-            let i = pairs.i[k] as usize;
-            let j = pairs.j[k] as usize;
-            let in_contact0 = stage0.warm[k].in_contact();
+            let i = pi[off] as usize;
+            let j = pj[off] as usize;
+            let in_contact0 = warm0[off].in_contact();
             let start = || first_stage_spring(in_contact0, stage0, velocity0, k, i, j);
             *xi = match stage1 {
                 None => {
                     let (xi0, vt0) = start();
                     xi0 + dt * vt0
                 }
-                Some((s1, v1)) if s1.warm[k].in_contact() => {
-                    let c1 = &s1.contact[k];
+                Some(((warm1, contact1, start1), v1)) if warm1[off].in_contact() => {
+                    let c1 = &contact1[off];
                     let vt1 = slip_rate(c1, &v1[i], &v1[j]);
                     if in_contact0 {
                         // The predictor's ξ0, v_t0 (the same values as `start()`).
-                        let [xi0, vt0] = s1.start[k];
+                        let [xi0, vt0] = start1[off];
                         xi0 + 0.5 * dt * (vt0 + vt1)
                     } else {
                         contact_age(c1.overlap, approach_rate(c1, &v1[i], &v1[j]), dt) * vt1
