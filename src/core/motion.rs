@@ -272,17 +272,17 @@ impl ParticlePass<'_> {
             } else {
                 let b = load(&|l| bodies[o + l].b);
                 let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
+                let trace = a * a + b * b;
                 for l in 0..LANES {
                     bodies[o + l] = Ellipse {
                         x: x.0[l],
                         y: y.0[l],
-                        cos: cos.0[l],
-                        sin: sin.0[l],
                         a: a.0[l],
                         b: b.0[l],
                         m11: m11.0[l],
                         m12: m12.0[l],
                         m22: m22.0[l],
+                        trace: trace.0[l],
                     };
                 }
             }

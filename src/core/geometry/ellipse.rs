@@ -16,17 +16,18 @@ pub fn shape_matrix<T: Lane>(a: T, b: T, cos: T, sin: T) -> (T, T, T) {
     (a2 * cos * cos + b2 * sin * sin, (a2 - b2) * cos * sin, a2 * sin * sin + b2 * cos * cos)
 }
 
-/// An ellipse with its shape matrix precomputed for contact queries.
+/// An ellipse with its shape matrix precomputed for contact queries, in 64 bytes (eight f64; 72
+/// before, with the direction: the bodies' array is 11 % smaller, and tr M is read, not
+/// recomputed, by the pair pass). The direction of the major axis is not stored (the pair pass never
+/// needs it): [`Ellipse::major_axis`] derives it from M. Forcing 64-byte alignment on top, so
+/// that a body is one cache line, measured 13 % slower (docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct Ellipse {
     /// Centre x.
     pub x: f64,
     /// Centre y.
     pub y: f64,
-    /// cos θ of the major axis.
-    pub cos: f64,
-    /// sin θ of the major axis.
-    pub sin: f64,
     /// Major semi-axis a.
     pub a: f64,
     /// Minor semi-axis b.
@@ -37,6 +38,8 @@ pub struct Ellipse {
     pub m12: f64,
     /// M₂₂ = a² sin²θ + b² cos²θ.
     pub m22: f64,
+    /// tr M = a² + b².
+    pub trace: f64,
 }
 
 impl Ellipse {
@@ -50,7 +53,17 @@ impl Ellipse {
     #[inline]
     pub fn with_direction(x: f64, y: f64, a: f64, b: f64, cos: f64, sin: f64) -> Self {
         let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
-        Ellipse { x, y, cos, sin, a, b, m11, m12, m22 }
+        Ellipse { x, y, a, b, m11, m12, m22, trace: a * a + b * b }
+    }
+
+    /// The major-axis direction ±e, from M − b²I = (a² − b²) e eᵀ (its larger column,
+    /// normalised); (1, 0) for a disc. Its sign is not θ's.
+    pub fn major_axis(&self) -> (f64, f64) {
+        let b2 = self.b * self.b;
+        let (c11, c22) = (self.m11 - b2, self.m22 - b2);
+        let (ex, ey) = if c11 >= c22 { (c11, self.m12) } else { (self.m12, c22) };
+        let norm = (ex * ex + ey * ey).sqrt();
+        if norm > 0.0 && norm.is_finite() { (ex / norm, ey / norm) } else { (1.0, 0.0) }
     }
 
     /// det M = a² b².
@@ -60,10 +73,10 @@ impl Ellipse {
         ab * ab
     }
 
-    /// tr M = a² + b².
+    /// tr M = a² + b² (stored).
     #[inline]
     pub fn trace(&self) -> f64 {
-        self.a * self.a + self.b * self.b
+        self.trace
     }
 
     /// M v.
@@ -97,12 +110,14 @@ impl Ellipse {
         (self.x + mx / h, self.y + my / h)
     }
 
-    /// Point on the boundary at parameter t: r + R(θ)(a cos t, b sin t).
+    /// Point on the boundary at parameter t: r + a cos t e + b sin t e⊥, with e =
+    /// [`Ellipse::major_axis`] and e⊥ = e turned by +90°.
     pub fn boundary_point(&self, t: f64) -> (f64, f64) {
         let (st, ct) = t.sin_cos();
+        let (cos, sin) = self.major_axis();
         let bx = self.a * ct;
         let by = self.b * st;
-        (self.x + self.cos * bx - self.sin * by, self.y + self.sin * bx + self.cos * by)
+        (self.x + cos * bx - sin * by, self.y + sin * bx + cos * by)
     }
 
     /// Whether the point p lies strictly inside: (p−r)ᵀ M⁻¹ (p−r) < 1.
@@ -139,5 +154,19 @@ mod tests {
             // The support point lies on the boundary.
             assert!((e.adj_quad(sx - e.x, sy - e.y) / e.det() - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn the_major_axis_is_recovered_from_the_shape_matrix() {
+        for k in 0..64 {
+            let theta = -7.0 + 0.23 * k as f64;
+            let e = Ellipse::new(0.0, 0.0, 1.5, 0.5, theta);
+            let (ex, ey) = e.major_axis();
+            // ±(cos θ, sin θ): parallel to it, and of unit length.
+            assert!((ex * theta.sin() - ey * theta.cos()).abs() < 1e-12, "θ = {theta}");
+            assert!((ex * ex + ey * ey - 1.0).abs() < 1e-12);
+        }
+        assert_eq!(Ellipse::new(0.0, 0.0, 0.5, 0.5, 0.7).major_axis(), (1.0, 0.0));
+        assert_eq!(std::mem::size_of::<Ellipse>(), 64);
     }
 }

@@ -514,7 +514,7 @@ impl WarmLanesIn {
     #[inline(always)]
     pub fn set(&mut self, l: usize, ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, u: (f64, f64)) {
         for (m, e) in [(&mut self.mi, ei), (&mut self.mj, ej)] {
-            (m.m11.0[l], m.m12.0[l], m.m22.0[l], m.trace.0[l]) = (e.m11, e.m12, e.m22, e.trace());
+            (m.m11.0[l], m.m12.0[l], m.m22.0[l], m.trace.0[l]) = (e.m11, e.m12, e.m22, e.trace);
         }
         (self.rx.0[l], self.ry.0[l]) = (rx, ry);
         (self.ux.0[l], self.uy.0[l]) = u;
@@ -655,8 +655,8 @@ pub fn contact_ellipses(
             gy /= norm;
         } else {
             // Coincident centres: leave along i's minor axis, the shortest way out.
-            gx = -ei.sin;
-            gy = ei.cos;
+            let (ex, ey) = ei.major_axis();
+            (gx, gy) = (-ey, ex);
         }
         (gx, gy)
     };
