@@ -108,7 +108,8 @@ pub fn gather(force: &[SideForce], pairs: &PairList, p: usize) -> Dof {
 
 /// Inputs of a particle pass over the mobile particles.
 pub struct ParticlePass<'a> {
-    /// Pair forces of the evaluated stage, per side (flattened [`StageBuffers::force`](super::contact_law::StageBuffers)).
+    /// Pair forces of the evaluated stage, per side (flattened
+    /// [`StageBuffers::force`](super::contact_law::StageBuffers)).
     pub force: &'a [SideForce],
     /// Pair list (for its incidence).
     pub pairs: &'a PairList,

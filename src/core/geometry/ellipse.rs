@@ -17,10 +17,10 @@ pub fn shape_matrix<T: Lane>(a: T, b: T, cos: T, sin: T) -> (T, T, T) {
 }
 
 /// An ellipse with its shape matrix precomputed for contact queries, in 64 bytes (eight f64; 72
-/// before, with the direction: the bodies' array is 11 % smaller, and tr M is read, not
-/// recomputed, by the pair pass). The direction of the major axis is not stored (the pair pass never
-/// needs it): [`Ellipse::major_axis`] derives it from M. Forcing 64-byte alignment on top, so
-/// that a body is one cache line, measured 13 % slower (docs/BENCHMARKS.md).
+/// before, with the direction: the bodies' array is 11 % smaller, and the pair pass reads tr M
+/// instead of recomputing it). The direction of the major axis is not stored (the pair pass
+/// never needs it): [`Ellipse::major_axis`] derives it from M. Forcing 64-byte alignment on top,
+/// so that a body is one cache line, measured 13 % slower (docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
 pub struct Ellipse {

@@ -155,7 +155,7 @@ impl PwBody<f64> {
 
 /// F(λ) = λ(1−λ) q(λ)/D(λ) with q(λ) = rᵀ adj(C) r = (1−λ) q_i + λ q_j linear and D(λ) = det C
 /// = (1−λ)² det M_i + λ² det M_j + λ(1−λ) x quadratic in λ, C = (1−λ)M_i + λM_j. Written once
-/// once for [`perram_wertheim`] and [`apart_at`].
+/// for [`perram_wertheim`] and [`apart_at`], so that the two compute the same bits.
 #[derive(Clone, Copy, Debug)]
 struct PwCoefficients<T> {
     qi: T,
