@@ -32,9 +32,10 @@ use super::parallel;
 use super::state::Dof;
 
 /// The contact force and torque on one particle of a pair at one evaluation: what the force
-/// gather adds for it. 32 bytes, so that an entry is one aligned vector load.
+/// gather adds for it. 24 bytes: padding it to 32 for aligned loads measured 13 % slower at
+/// N = 10 000, where the step streams the stage buffers (docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C, align(32))]
+#[repr(C)]
 pub struct SideForce {
     /// Force, x.
     pub fx: f64,
