@@ -21,6 +21,11 @@
 //!    contact are warm-started from their last normal and skip step 2: the converged f is the
 //!    signed overlap, and it turns negative continuously when the contact opens.
 //!
+//! The pair pass takes two shortcuts with the same results: pairs in contact go four at a time
+//! through the first common-normal iteration ([`warm_normals_x4`]), and a pair out of contact
+//! is first tested at its last λ ([`apart_at`], Perram–Wertheim's first evaluation), which
+//! decides nearly every such pair without steps 1 and 2.
+//!
 //! The contact point is the midpoint (p_i + p_j)/2 of the two support points.
 
 use super::ellipse::Ellipse;
