@@ -415,7 +415,6 @@ impl PairPass<'_> {
     /// The forces, spring, torques and outputs of pair k (at `off` in the range) from its
     /// narrow-phase result.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn finish<const FRICTION: bool>(
         &self,
         at: PairAt,

@@ -14,7 +14,7 @@ use super::contact_law::SideForce;
 use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
-use super::geometry::ellipse::shape_matrix;
+use super::geometry::ellipse::{shape_matrix, shape_trace};
 use super::geometry::narrow_phase::{rotate_unit, rotate_unit_x4};
 use super::guards::PassReport;
 use super::lanes::{F4, LANES, Lane};
@@ -273,7 +273,7 @@ impl ParticlePass<'_> {
             } else {
                 let b = load(&|l| bodies[o + l].b);
                 let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
-                let trace = a * a + b * b;
+                let trace = shape_trace(a, b);
                 for l in 0..LANES {
                     bodies[o + l] = Ellipse {
                         x: x.0[l],

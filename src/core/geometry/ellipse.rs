@@ -16,6 +16,13 @@ pub fn shape_matrix<T: Lane>(a: T, b: T, cos: T, sin: T) -> (T, T, T) {
     (a2 * cos * cos + b2 * sin * sin, (a2 - b2) * cos * sin, a2 * sin * sin + b2 * cos * cos)
 }
 
+/// tr M = a² + b², generic over [`Lane`] like [`shape_matrix`] (the particle pass's lanes and
+/// [`Ellipse::with_direction`] compute it with this one formula).
+#[inline(always)]
+pub fn shape_trace<T: Lane>(a: T, b: T) -> T {
+    a * a + b * b
+}
+
 /// An ellipse with its shape matrix precomputed for contact queries, in 64 bytes (eight f64; 72
 /// before, with the direction: the bodies' array is 11 % smaller, and the pair pass reads tr M
 /// instead of recomputing it). The direction of the major axis is not stored (the pair pass
@@ -53,7 +60,7 @@ impl Ellipse {
     #[inline]
     pub fn with_direction(x: f64, y: f64, a: f64, b: f64, cos: f64, sin: f64) -> Self {
         let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
-        Ellipse { x, y, a, b, m11, m12, m22, trace: a * a + b * b }
+        Ellipse { x, y, a, b, m11, m12, m22, trace: shape_trace(a, b) }
     }
 
     /// The major-axis direction ±e, from M − b²I = (a² − b²) e eᵀ (its larger column,
@@ -71,12 +78,6 @@ impl Ellipse {
     pub fn det(&self) -> f64 {
         let ab = self.a * self.b;
         ab * ab
-    }
-
-    /// tr M = a² + b² (stored).
-    #[inline]
-    pub fn trace(&self) -> f64 {
-        self.trace
     }
 
     /// M v.

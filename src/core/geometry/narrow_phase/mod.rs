@@ -301,7 +301,7 @@ impl ShapeMatrix<f64> {
     /// Of one body.
     #[inline(always)]
     pub fn of(e: &Ellipse) -> Self {
-        ShapeMatrix { m11: e.m11, m12: e.m12, m22: e.m22, trace: e.trace() }
+        ShapeMatrix { m11: e.m11, m12: e.m12, m22: e.m22, trace: e.trace }
     }
 }
 

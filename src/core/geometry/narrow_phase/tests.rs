@@ -185,7 +185,7 @@ fn the_root_free_centre_line_test_agrees_with_the_rooted_one() {
 fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
     use crate::core::rng::Rng;
     let mut rng = Rng::new(23);
-    let (mut proven, mut near) = (0, 0);
+    let (mut proven, mut near, mut touching) = (0, 0, 0);
     for _ in 0..20_000 {
         let ei =
             Ellipse::new(0.0, 0.0, rng.range(0.5, 1.5), rng.range(0.2, 0.5), rng.range(-3.0, 3.0));
@@ -206,6 +206,7 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
         let ej = Ellipse::new(rx, ry, a, b, tj + step);
         near += 1;
         let solved = contact_ellipses(&ei, &ej, rx, ry, warm);
+        touching += solved.1.is_some() as usize;
         if apart_at(&ei, &ej, rx, ry, lambda) {
             proven += 1;
             let expected = PairWarmStart::apart(lambda).to_words().map(f64::to_bits);
@@ -215,4 +216,6 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
     }
     // Most such pairs are decided by the one evaluation (else it would buy nothing).
     assert!(proven > near * 3 / 4, "{proven} of {near}");
+    // And the sample holds pairs that touch one step later, which must not be proven apart.
+    assert!(touching > 0, "{touching} of {near} touching");
 }
