@@ -333,8 +333,6 @@ impl PairPass<'_> {
         mut out: PairOut<'_>,
     ) -> PassReport {
         let mut queue = [0_u32; BLOCK];
-        let mut queue_rx = [0.0_f64; BLOCK];
-        let mut queue_ry = [0.0_f64; BLOCK];
         let mut queue_scale = [0.0_f64; BLOCK];
         let mut inputs = [WarmLanesIn::default(); BLOCK / LANES];
         let mut solved = [WarmLanesOut::default(); BLOCK / LANES];
@@ -362,9 +360,9 @@ impl PairPass<'_> {
                 }
                 let scale = bi.b + bj.b;
                 if S::BATCH_WARM && warm.in_contact() {
+                    // Its lane of the block's warm contacts, filled while the bodies are at hand.
+                    inputs[queued / LANES].set(queued % LANES, bi, bj, rx, ry, warm.normal());
                     queue[queued] = off as u32;
-                    queue_rx[queued] = rx;
-                    queue_ry[queued] = ry;
                     queue_scale[queued] = scale;
                     queued += 1;
                     continue;
@@ -384,28 +382,23 @@ impl PairPass<'_> {
             // The block's warm contacts, LANES at a time; a short last group repeats its
             // first pair in the spare lanes (computed, never used).
             let groups = queued.div_ceil(LANES);
-            let slot = |g: usize, l: usize| {
-                let q = g * LANES + l;
-                if q < queued { q } else { g * LANES }
-            };
-            for (g, lanes) in inputs[..groups].iter_mut().enumerate() {
-                for l in 0..LANES {
-                    let q = slot(g, l);
-                    let off = queue[q] as usize;
-                    let bi = &self.bodies[pi[off] as usize];
-                    let bj = &self.bodies[pj[off] as usize];
-                    lanes.set(l, bi, bj, queue_rx[q], queue_ry[q], warm_in[off].normal());
-                }
+            if queued % LANES != 0 {
+                inputs[groups - 1].fill_from_first(queued % LANES);
             }
             S::warm_contacts::<AVX2>(&inputs[..groups], &mut solved[..groups]);
             for q in 0..queued {
-                let (off, rx, ry) = (queue[q] as usize, queue_rx[q], queue_ry[q]);
+                let off = queue[q] as usize;
+                let (rx, ry) = inputs[q / LANES].centre_offset(q % LANES);
                 let (i, j) = (pi[off] as usize, pj[off] as usize);
-                let (warm, geometry) = solved[q / LANES].lane(q % LANES).unwrap_or_else(|| {
-                    S::contact(&self.bodies[i], &self.bodies[j], rx, ry, warm_in[off])
-                });
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale: queue_scale[q] };
-                self.finish::<FRICTION>(at, warm, geometry, &mut out);
+                // Each outcome finishes on its own path, so no result is carried between them.
+                if let Some((warm, geometry)) = solved[q / LANES].lane(q % LANES) {
+                    self.finish::<FRICTION>(at, warm, geometry, &mut out);
+                } else {
+                    let (warm, geometry) =
+                        S::contact(&self.bodies[i], &self.bodies[j], rx, ry, warm_in[off]);
+                    self.finish::<FRICTION>(at, warm, geometry, &mut out);
+                }
             }
             start = end;
         }

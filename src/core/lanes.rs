@@ -76,46 +76,90 @@ impl F4 {
     }
 }
 
+/// Two groups of four lanes side by side: the warm-contact kernel runs two groups in one
+/// instruction stream, so that the out-of-order core overlaps their square roots and divisions
+/// (each lane still does the scalar operations in the scalar order).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct F8(pub [f64; 2 * LANES]);
+
+impl F8 {
+    /// All lanes equal to `v`.
+    #[inline(always)]
+    pub fn splat(v: f64) -> F8 {
+        F8([v; 2 * LANES])
+    }
+
+    /// `a`'s lanes, then `b`'s.
+    #[inline(always)]
+    pub fn join(a: F4, b: F4) -> F8 {
+        F8(std::array::from_fn(|l| if l < LANES { a.0[l] } else { b.0[l - LANES] }))
+    }
+
+    /// The first four lanes and the last four.
+    #[inline(always)]
+    pub fn halves(self) -> (F4, F4) {
+        (F4(std::array::from_fn(|l| self.0[l])), F4(std::array::from_fn(|l| self.0[l + LANES])))
+    }
+}
+
 macro_rules! lanewise {
-    ($trait:ident, $method:ident, $op:tt) => {
-        impl $trait for F4 {
-            type Output = F4;
+    ($lanes:ident, $trait:ident, $method:ident, $op:tt) => {
+        impl $trait for $lanes {
+            type Output = $lanes;
             #[inline(always)]
-            fn $method(self, rhs: F4) -> F4 {
+            fn $method(self, rhs: $lanes) -> $lanes {
                 let (a, b) = (self.0, rhs.0);
-                F4([a[0] $op b[0], a[1] $op b[1], a[2] $op b[2], a[3] $op b[3]])
+                $lanes(std::array::from_fn(|l| a[l] $op b[l]))
             }
         }
-        impl $trait<f64> for F4 {
-            type Output = F4;
+        impl $trait<f64> for $lanes {
+            type Output = $lanes;
             #[inline(always)]
-            fn $method(self, rhs: f64) -> F4 {
-                self $op F4::splat(rhs)
+            fn $method(self, rhs: f64) -> $lanes {
+                self $op $lanes::splat(rhs)
             }
         }
-        impl $trait<F4> for f64 {
-            type Output = F4;
+        impl $trait<$lanes> for f64 {
+            type Output = $lanes;
             #[inline(always)]
-            fn $method(self, rhs: F4) -> F4 {
-                F4::splat(self) $op rhs
+            fn $method(self, rhs: $lanes) -> $lanes {
+                $lanes::splat(self) $op rhs
             }
         }
     };
 }
 
-lanewise!(Add, add, +);
-lanewise!(Sub, sub, -);
-lanewise!(Mul, mul, *);
-lanewise!(Div, div, /);
+macro_rules! lanes_arithmetic {
+    ($lanes:ident) => {
+        lanewise!($lanes, Add, add, +);
+        lanewise!($lanes, Sub, sub, -);
+        lanewise!($lanes, Mul, mul, *);
+        lanewise!($lanes, Div, div, /);
 
-impl Neg for F4 {
-    type Output = F4;
-    #[inline(always)]
-    fn neg(self) -> F4 {
-        let a = self.0;
-        F4([-a[0], -a[1], -a[2], -a[3]])
-    }
+        impl Neg for $lanes {
+            type Output = $lanes;
+            #[inline(always)]
+            fn neg(self) -> $lanes {
+                let a = self.0;
+                $lanes(std::array::from_fn(|l| -a[l]))
+            }
+        }
+
+        impl Lane for $lanes {
+            #[inline(always)]
+            fn sqrt(self) -> $lanes {
+                $lanes(self.0.map(f64::sqrt))
+            }
+            #[inline(always)]
+            fn abs(self) -> $lanes {
+                $lanes(self.0.map(f64::abs))
+            }
+        }
+    };
 }
+
+lanes_arithmetic!(F4);
+lanes_arithmetic!(F8);
 
 /// A number type the contact formulas are written for: `f64` (the scalar solver) or [`F4`] (four
 /// pairs at once). Generic code using it also needs `f64: Mul<T> + Sub<T> + Div<T>` (a literal on
@@ -143,17 +187,6 @@ impl Lane for f64 {
     #[inline(always)]
     fn abs(self) -> f64 {
         f64::abs(self)
-    }
-}
-
-impl Lane for F4 {
-    #[inline(always)]
-    fn sqrt(self) -> F4 {
-        F4::sqrt(self)
-    }
-    #[inline(always)]
-    fn abs(self) -> F4 {
-        F4::abs(self)
     }
 }
 

@@ -29,7 +29,7 @@
 //! The contact point is the midpoint (p_i + p_j)/2 of the two support points.
 
 use super::ellipse::Ellipse;
-use crate::core::lanes::{F4, LANES, Lane};
+use crate::core::lanes::{F4, F8, LANES, Lane};
 use std::ops::{Div, Mul, Sub};
 
 /// Perram–Wertheim Newton stops when the step in λ is below this.
@@ -524,6 +524,36 @@ impl WarmLanesIn {
         (self.rx.0[l], self.ry.0[l]) = (rx, ry);
         (self.ux.0[l], self.uy.0[l]) = u;
     }
+
+    /// Lanes `from..` set to lane 0 (the spare lanes of a short group).
+    #[inline(always)]
+    pub fn fill_from_first(&mut self, from: usize) {
+        let lanes = [
+            &mut self.mi.m11,
+            &mut self.mi.m12,
+            &mut self.mi.m22,
+            &mut self.mi.trace,
+            &mut self.mj.m11,
+            &mut self.mj.m12,
+            &mut self.mj.m22,
+            &mut self.mj.trace,
+            &mut self.rx,
+            &mut self.ry,
+            &mut self.ux,
+            &mut self.uy,
+        ];
+        for v in lanes {
+            for l in from..LANES {
+                v.0[l] = v.0[0];
+            }
+        }
+    }
+
+    /// Lane `l`'s r = r_j − r_i.
+    #[inline(always)]
+    pub fn centre_offset(&self, l: usize) -> (f64, f64) {
+        (self.rx.0[l], self.ry.0[l])
+    }
 }
 
 /// The results of [`warm_normals_x4`], as lanes.
@@ -589,8 +619,43 @@ pub fn warm_normals_x4(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
 #[target_feature(enable = "avx2")]
 #[inline(never)]
 pub fn warm_normals_x4_avx2(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
-    for (i, o) in inp.iter().zip(out.iter_mut()) {
+    let mut pairs_in = inp.chunks_exact(2);
+    let mut pairs_out = out.chunks_exact_mut(2);
+    for (i, o) in (&mut pairs_in).zip(&mut pairs_out) {
+        let (o0, o1) = o.split_at_mut(1);
+        warm_normals_two(&i[0], &i[1], &mut o0[0], &mut o1[0]);
+    }
+    for (i, o) in pairs_in.remainder().iter().zip(pairs_out.into_remainder()) {
         warm_normals_lanes(i, o);
+    }
+}
+
+/// Two groups of [`warm_normals_lanes`] in one instruction stream ([`F8`] lanes): the same
+/// operations lane by lane.
+#[inline(always)]
+fn warm_normals_two(a: &WarmLanesIn, b: &WarmLanesIn, oa: &mut WarmLanesOut, ob: &mut WarmLanesOut) {
+    let j = F8::join;
+    let m = |x: &ShapeMatrix<F4>, y: &ShapeMatrix<F4>| ShapeMatrix {
+        m11: j(x.m11, y.m11),
+        m12: j(x.m12, y.m12),
+        m22: j(x.m22, y.m22),
+        trace: j(x.trace, y.trace),
+    };
+    let (mi, mj) = (m(&a.mi, &b.mi), m(&a.mj, &b.mj));
+    let (rx, ry, ux, uy) = (j(a.rx, b.rx), j(a.ry, b.ry), j(a.ux, b.ux), j(a.uy, b.uy));
+    let e = evaluate_normal(&mi, &mj, rx, ry, ux, uy);
+    let step = -e.d1 / e.d2;
+    let (depth, ux, uy, cx, cy) = converged_normal(&e, &mi, &mj, ux, uy, step);
+    let (d1, d2, step) = (e.d1.halves(), e.d2.halves(), step.halves());
+    for (h, o) in [oa, ob].into_iter().enumerate() {
+        let pick = |v: (F4, F4)| if h == 0 { v.0 } else { v.1 };
+        (o.depth, o.ux, o.uy, o.cx, o.cy) =
+            (pick(depth.halves()), pick(ux.halves()), pick(uy.halves()), pick(cx.halves()), pick(cy.halves()));
+        let (d1, d2, step) = (pick(d1), pick(d2), pick(step));
+        let positive = d2.gt(F4::splat(0.0));
+        let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
+        let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
+        o.converged = std::array::from_fn(|l| positive[l] && small[l] && tiny[l]);
     }
 }
 
