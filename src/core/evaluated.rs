@@ -4,7 +4,7 @@
 //! are bit-identical" is a property of the types, not a comment. The evaluation it rests on is
 //! the next step's first stage, which that step reuses.
 
-use super::motion::Advance;
+use super::motion::{self, Advance};
 use super::pipeline;
 use super::state::{ContactView, Dof};
 use super::system::System;
@@ -70,7 +70,9 @@ impl<'a> Evaluated<'a> {
 
     /// Summed contact force and torque (F_x, F_y, τ) on each particle.
     pub fn contact_forces(self) -> Vec<Dof> {
-        self.system.buf.scratch.iter().map(|k| k.force).collect()
+        let s = self.system;
+        let force = s.buf.stage[0].force.as_flattened();
+        (0..s.n_total()).map(|p| motion::gather(force, &s.model.pairs, p)).collect()
     }
 
     /// Velocities (u_x, u_y, ω) of all particles.

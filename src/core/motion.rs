@@ -14,7 +14,7 @@ use super::contact_law::SideForce;
 use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
-use super::geometry::ellipse::{shape_matrix, shape_trace};
+use super::geometry::ellipse::shape_matrix;
 use super::geometry::narrow_phase::{rotate_unit, rotate_unit_x4};
 use super::guards::PassReport;
 use super::lanes::{F4, LANES, Lane};
@@ -29,7 +29,9 @@ use std::ops::{Mul, Sub};
 pub struct Scratch {
     /// Start-of-step pose (Heun).
     pub pose0: Pose,
-    /// Contact force and torque (F_x, F_y, τ) at the last evaluation.
+    /// Contact force and torque (F_x, F_y, τ) at the last evaluation, for the wall particles
+    /// (the top wall's F_y drives it); a mobile particle's is gathered when asked for
+    /// ([`gather`]), not stored by the particle pass.
     pub force: Dof,
 }
 
@@ -216,7 +218,6 @@ impl ParticlePass<'_> {
             let mut force = [Dof::default(); LANES];
             for (l, f) in force.iter_mut().enumerate() {
                 *f = gather(self.force, self.pairs, base + o + l);
-                scratch[o + l].force = *f;
             }
             let q = &pose[o..o + LANES];
             let (ux, uy, omega) = self.velocity(
@@ -273,18 +274,11 @@ impl ParticlePass<'_> {
             } else {
                 let b = load(&|l| bodies[o + l].b);
                 let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
-                let trace = shape_trace(a, b);
+                // The semi-axes and tr M = a² + b² do not change.
                 for l in 0..LANES {
-                    bodies[o + l] = Ellipse {
-                        x: x.0[l],
-                        y: y.0[l],
-                        a: a.0[l],
-                        b: b.0[l],
-                        m11: m11.0[l],
-                        m12: m12.0[l],
-                        m22: m22.0[l],
-                        trace: trace.0[l],
-                    };
+                    let body = &mut bodies[o + l];
+                    (body.x, body.y) = (x.0[l], y.0[l]);
+                    (body.m11, body.m12, body.m22) = (m11.0[l], m12.0[l], m22.0[l]);
                 }
             }
             if matches!(self.advance, Advance::Corrector | Advance::Euler) {
@@ -350,9 +344,7 @@ impl ParticlePass<'_> {
     ) {
         let dt = self.dt;
         let p = base + off;
-        let contact = gather(self.force, self.pairs, p);
-        scratch[off].force = contact;
-        let mut f = contact;
+        let mut f = gather(self.force, self.pairs, p);
         if let Some(ext) = self.external {
             f.x += ext[p].x;
             f.y += ext[p].y;

@@ -464,7 +464,7 @@ fn check_step(
             if !(q.x.is_finite() && q.y.is_finite() && q.theta.is_finite()) {
                 return Some(StepFailureKind::NonFinitePosition { particle: p });
             }
-            let f = &buf.scratch[p].force;
+            let f = &motion::gather(buf.stage[last].force.as_flattened(), &m.pairs, p);
             if !(f.x.is_finite() && f.y.is_finite() && f.theta.is_finite()) {
                 return Some(StepFailureKind::NonFiniteForce { particle: p });
             }

@@ -633,7 +633,12 @@ pub fn warm_normals_x4_avx2(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
 /// Two groups of [`warm_normals_lanes`] in one instruction stream ([`F8`] lanes): the same
 /// operations lane by lane.
 #[inline(always)]
-fn warm_normals_two(a: &WarmLanesIn, b: &WarmLanesIn, oa: &mut WarmLanesOut, ob: &mut WarmLanesOut) {
+fn warm_normals_two(
+    a: &WarmLanesIn,
+    b: &WarmLanesIn,
+    oa: &mut WarmLanesOut,
+    ob: &mut WarmLanesOut,
+) {
     let j = F8::join;
     let m = |x: &ShapeMatrix<F4>, y: &ShapeMatrix<F4>| ShapeMatrix {
         m11: j(x.m11, y.m11),
@@ -649,8 +654,13 @@ fn warm_normals_two(a: &WarmLanesIn, b: &WarmLanesIn, oa: &mut WarmLanesOut, ob:
     let (d1, d2, step) = (e.d1.halves(), e.d2.halves(), step.halves());
     for (h, o) in [oa, ob].into_iter().enumerate() {
         let pick = |v: (F4, F4)| if h == 0 { v.0 } else { v.1 };
-        (o.depth, o.ux, o.uy, o.cx, o.cy) =
-            (pick(depth.halves()), pick(ux.halves()), pick(uy.halves()), pick(cx.halves()), pick(cy.halves()));
+        (o.depth, o.ux, o.uy, o.cx, o.cy) = (
+            pick(depth.halves()),
+            pick(ux.halves()),
+            pick(uy.halves()),
+            pick(cx.halves()),
+            pick(cy.halves()),
+        );
         let (d1, d2, step) = (pick(d1), pick(d2), pick(step));
         let positive = d2.gt(F4::splat(0.0));
         let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
