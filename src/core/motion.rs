@@ -228,9 +228,11 @@ impl ParticlePass<'_> {
             );
             for l in 0..LANES {
                 vel[o + l] = Dof { x: ux.0[l], y: uy.0[l], theta: omega.0[l] };
-                if !(ux.0[l].is_finite() && uy.0[l].is_finite() && omega.0[l].is_finite()) {
-                    report.nonfinite = true;
-                }
+            }
+            // x − x is NaN exactly when x is not finite: one test for the group's twelve values.
+            let spread = (ux - ux) + (uy - uy) + (omega - omega);
+            if spread.0.iter().fold(0.0, |acc, &d| acc + d) != 0.0 {
+                report.nonfinite = true;
             }
             // The velocity the step moves with, and whether it starts from the saved `pose0`
             // (the corrector) or from the current pose (the predictor and Euler, which save it;
