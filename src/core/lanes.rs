@@ -1,14 +1,14 @@
 //! Four f64 lanes for the batched contact kernel (docs/BENCHMARKS.md, "Issue 13, first step").
 //!
-//! [`F4`] is a plain `[f64; 4]` whose operators act lane by lane; LLVM compiles them to packed
-//! instructions (one AVX instruction per operation in code compiled with AVX enabled, two SSE2
-//! ones otherwise). Each lane performs exactly the IEEE operations of the scalar code, in the
-//! same order — no fused multiply-add (Rust never contracts), no reassociation — so a pair
-//! computed in a lane gets the scalar path's result bit for bit, and the SIMD and scalar builds
-//! give the same trajectory.
+//! [`F4`] is a plain `[f64; 4]` (and [`F8`] two of them side by side) whose operators act lane
+//! by lane; LLVM compiles them to packed instructions (one AVX instruction per operation in
+//! code compiled with AVX enabled, two SSE2 ones otherwise). Each lane performs exactly the IEEE
+//! operations of the scalar code, in the same order — no fused multiply-add (Rust never
+//! contracts), no reassociation — so a pair computed in a lane gets the scalar path's result
+//! bit for bit, and the SIMD and scalar builds give the same trajectory.
 //!
-//! The contact formulas are written once, generic over [`Lane`] (f64 or [`F4`]), so the scalar
-//! solver and the batched one cannot drift apart.
+//! The contact formulas are written once, generic over [`Lane`] (f64, [`F4`] or [`F8`]), so the
+//! scalar solver and the batched one cannot drift apart.
 //!
 //! A portable crate (`wide`) was not used: its 256-bit type is chosen at compile time, so a
 //! binary built for the baseline x86-64 would run SSE2 pairs even on an AVX2 machine, while
@@ -225,5 +225,13 @@ mod tests {
         }
         assert_eq!(a.lt(b), [false, true, false, true]);
         assert_eq!((-a).0[1], 2.0);
+        // Eight lanes: each half does the four-lane arithmetic.
+        let (c, d) = (F8::join(a, b), F8::join(b, a));
+        let (lo, hi) = ((c * d + c) / d - Lane::sqrt(Lane::abs(c))).halves();
+        let r2 = (b * a + b) / a - b.abs().sqrt();
+        for l in 0..LANES {
+            assert_eq!(lo.0[l].to_bits(), r.0[l].to_bits());
+            assert_eq!(hi.0[l].to_bits(), r2.0[l].to_bits());
+        }
     }
 }

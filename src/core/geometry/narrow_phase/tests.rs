@@ -90,7 +90,9 @@ fn batched_warm_contacts_match_the_scalar_path_bit_for_bit() {
     let mut rng = Rng::new(11);
     let (mut inputs, mut cases) = (Vec::new(), Vec::new());
     let mut lanes = WarmLanesIn::default();
-    while cases.len() < 4 * 64 {
+    // An odd number of groups: the AVX2 kernel takes them two at a time ([`F8`]) and the
+    // last one alone.
+    while cases.len() < LANES * 63 {
         // A random overlapping pair, solved cold, then moved slightly: the warm start of a
         // persisting contact one step later.
         let ei =
