@@ -69,6 +69,15 @@ impl F4 {
         [a[0] < b[0], a[1] < b[1], a[2] < b[2], a[3] < b[3]]
     }
 
+    /// Whether every lane of every value is finite, in one test of one sum: x · 0 is ±0 for a
+    /// finite x and NaN for ±∞ or NaN, and a NaN term makes the sum NaN (twelve scalar tests
+    /// per group of particles cost more).
+    #[inline(always)]
+    pub fn all_finite<const N: usize>(values: [F4; N]) -> bool {
+        let spread = values.iter().fold(F4::splat(0.0), |acc, &v| acc + v * 0.0);
+        spread.0.iter().fold(0.0, |acc, &d| acc + d) == 0.0
+    }
+
     /// Lanewise `self > other`.
     #[inline(always)]
     pub fn gt(self, other: F4) -> [bool; LANES] {
@@ -161,9 +170,9 @@ macro_rules! lanes_arithmetic {
 lanes_arithmetic!(F4);
 lanes_arithmetic!(F8);
 
-/// A number type the contact formulas are written for: `f64` (the scalar solver) or [`F4`] (four
-/// pairs at once). Generic code using it also needs `f64: Mul<T> + Sub<T> + Div<T>` (a literal on
-/// the left), which both types have.
+/// A number type the contact formulas are written for: `f64` (the scalar solver), [`F4`] (four
+/// pairs at once) or [`F8`] (eight). Generic code using it also needs `f64: Mul<T> + Sub<T> +
+/// Div<T>` (a literal on the left), which all three have.
 pub trait Lane:
     Copy
     + Add<Output = Self>
@@ -225,6 +234,18 @@ mod tests {
         }
         assert_eq!(a.lt(b), [false, true, false, true]);
         assert_eq!((-a).0[1], 2.0);
+        // Finite values (huge, tiny, signed zeros) pass; one ±∞ or NaN anywhere fails.
+        let finite = [F4([1e308, -1e308, 5e-324, -0.0]), F4([0.0, 1.0, -2.0, 3.0])];
+        assert!(F4::all_finite(finite));
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            for v in 0..2 {
+                for l in 0..LANES {
+                    let mut values = finite;
+                    values[v].0[l] = bad;
+                    assert!(!F4::all_finite(values), "{bad} in value {v}, lane {l}");
+                }
+            }
+        }
         // Eight lanes: each half does the four-lane arithmetic.
         let (c, d) = (F8::join(a, b), F8::join(b, a));
         let (lo, hi) = ((c * d + c) / d - Lane::sqrt(Lane::abs(c))).halves();

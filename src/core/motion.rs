@@ -229,9 +229,7 @@ impl ParticlePass<'_> {
             for l in 0..LANES {
                 vel[o + l] = Dof { x: ux.0[l], y: uy.0[l], theta: omega.0[l] };
             }
-            // x − x is NaN exactly when x is not finite: one test for the group's twelve values.
-            let spread = (ux - ux) + (uy - uy) + (omega - omega);
-            if spread.0.iter().fold(0.0, |acc, &d| acc + d) != 0.0 {
+            if !F4::all_finite([ux, uy, omega]) {
                 report.nonfinite = true;
             }
             // The velocity the step moves with, and whether it starts from the saved `pose0`

@@ -16,10 +16,10 @@ pub fn shape_matrix<T: Lane>(a: T, b: T, cos: T, sin: T) -> (T, T, T) {
     (a2 * cos * cos + b2 * sin * sin, (a2 - b2) * cos * sin, a2 * sin * sin + b2 * cos * cos)
 }
 
-/// tr M = a² + b², generic over [`Lane`] like [`shape_matrix`] (the particle pass's lanes and
-/// [`Ellipse::with_direction`] compute it with this one formula).
+/// tr M = a² + b², computed once per body by [`Ellipse::with_direction`] (the particle pass
+/// moves a body without touching it).
 #[inline(always)]
-pub fn shape_trace<T: Lane>(a: T, b: T) -> T {
+fn shape_trace(a: f64, b: f64) -> f64 {
     a * a + b * b
 }
 

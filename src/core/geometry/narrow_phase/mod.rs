@@ -611,7 +611,9 @@ pub fn warm_normals_x4(inp: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
     }
 }
 
-/// [`warm_normals_x4`] compiled for AVX2 (four lanes per instruction).
+/// [`warm_normals_x4`] compiled for AVX2 (four lanes per instruction), two groups per iteration
+/// ([`F8`]; a last odd group alone): the same results, with the two groups' square roots and
+/// divisions interleaved.
 ///
 /// # Safety
 /// The processor must run AVX2 ([`crate::core::lanes::avx2`]).
