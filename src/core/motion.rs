@@ -98,8 +98,14 @@ pub fn body_of(p: &Pose, a: f64, b: f64) -> Ellipse {
 /// along the list) costs nothing here.
 #[inline]
 pub fn gather(force: &[SideForce], pairs: &PairList, p: usize) -> Dof {
+    gather_entries(force, pairs.incident(p))
+}
+
+/// [`gather`] over a particle's incidence entries.
+#[inline(always)]
+fn gather_entries(force: &[SideForce], entries: &[u32]) -> Dof {
     let mut f = Dof::default();
-    for &e in pairs.incident(p) {
+    for &e in entries {
         let o = &force[e as usize];
         f.x += o.fx;
         f.y += o.fy;
@@ -215,9 +221,12 @@ impl ParticlePass<'_> {
         let load = |f: &dyn Fn(usize) -> f64| F4(std::array::from_fn(f));
         for g in 0..groups {
             let o = g * LANES;
+            // The group's incidence offsets in one slice (one bounds check for the five).
+            let offsets = &self.pairs.incidence_offsets[base + o..base + o + LANES + 1];
             let mut force = [Dof::default(); LANES];
             for (l, f) in force.iter_mut().enumerate() {
-                *f = gather(self.force, self.pairs, base + o + l);
+                let entries = &self.pairs.incidence[offsets[l] as usize..offsets[l + 1] as usize];
+                *f = gather_entries(self.force, entries);
             }
             let q = &pose[o..o + LANES];
             let (ux, uy, omega) = self.velocity(
