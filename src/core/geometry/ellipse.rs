@@ -16,13 +16,6 @@ pub fn shape_matrix<T: Lane>(a: T, b: T, cos: T, sin: T) -> (T, T, T) {
     (a2 * cos * cos + b2 * sin * sin, (a2 - b2) * cos * sin, a2 * sin * sin + b2 * cos * cos)
 }
 
-/// tr M = a² + b², computed once per body by [`Ellipse::with_direction`] (the particle pass
-/// moves a body without touching it).
-#[inline(always)]
-fn shape_trace(a: f64, b: f64) -> f64 {
-    a * a + b * b
-}
-
 /// An ellipse with its shape matrix precomputed for contact queries, in 64 bytes (eight f64; 72
 /// before, with the direction: the bodies' array is 11 % smaller, and the pair pass reads tr M
 /// instead of recomputing it). The direction of the major axis is not stored (the pair pass
@@ -60,7 +53,8 @@ impl Ellipse {
     #[inline]
     pub fn with_direction(x: f64, y: f64, a: f64, b: f64, cos: f64, sin: f64) -> Self {
         let (m11, m12, m22) = shape_matrix(a, b, cos, sin);
-        Ellipse { x, y, a, b, m11, m12, m22, trace: shape_trace(a, b) }
+        // tr M = a² + b², set once: the particle pass moves a body without touching it.
+        Ellipse { x, y, a, b, m11, m12, m22, trace: a * a + b * b }
     }
 
     /// The major-axis direction ±e, from M − b²I = (a² − b²) e eᵀ (its larger column,

@@ -663,12 +663,18 @@ fn warm_normals_two(
             pick(cx.halves()),
             pick(cy.halves()),
         );
-        let (d1, d2, step) = (pick(d1), pick(d2), pick(step));
-        let positive = d2.gt(F4::splat(0.0));
-        let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
-        let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
-        o.converged = std::array::from_fn(|l| positive[l] && small[l] && tiny[l]);
+        o.converged = converged_lanes(pick(d1), pick(d2), pick(step));
     }
+}
+
+/// Which lanes took a Newton step (f'' > 0 and a step within NORMAL_MAX_STEP) below the
+/// tolerance: common_normal's convergence test, lane by lane.
+#[inline(always)]
+fn converged_lanes(d1: F4, d2: F4, step: F4) -> [bool; LANES] {
+    let positive = d2.gt(F4::splat(0.0));
+    let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
+    let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
+    std::array::from_fn(|l| positive[l] && small[l] && tiny[l])
 }
 
 #[inline(always)]
@@ -678,11 +684,7 @@ fn warm_normals_lanes(inp: &WarmLanesIn, out: &mut WarmLanesOut) {
     let e = evaluate_normal(&mi, &mj, rx, ry, ux, uy);
     let step = -e.d1 / e.d2;
     (out.depth, out.ux, out.uy, out.cx, out.cy) = converged_normal(&e, &mi, &mj, ux, uy, step);
-    // Newton (f'' > 0 and a step within NORMAL_MAX_STEP), and a step below the tolerance.
-    let positive = e.d2.gt(F4::splat(0.0));
-    let small = e.d1.abs().lt(NORMAL_MAX_STEP * e.d2);
-    let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
-    out.converged = std::array::from_fn(|l| positive[l] && small[l] && tiny[l]);
+    out.converged = converged_lanes(e.d1, e.d2, step);
 }
 
 /// Contact of two ellipses with r = r_j − r_i (through the periodic image). Returns the updated
