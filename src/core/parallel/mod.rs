@@ -1,19 +1,24 @@
 //! Deterministic data parallelism. Every pass computes each item (a pair, a particle) from
 //! inputs that do not depend on how the items are split, so the split can follow the hardware:
 //! the items are cut into one contiguous range per thread, each thread always takes the same
-//! range (`rayon::broadcast`), and per-range reports are combined with order-independent
-//! reductions (max, or, integer sums). Results are bit-identical for any number of threads.
+//! range (a [`team`] of threads that stays awake between the passes of a step), and per-range
+//! reports are combined in range order. Results are bit-identical for any number of threads.
+//! The number of threads is that of the rayon pool the caller runs in (`--threads`).
 //!
 //! Static ranges keep each thread on the same part of the (height-sorted) packing in every
 //! pass, so the forces a thread writes in the pair pass are mostly gathered by the same thread
 //! in the particle pass, from its own cache. With one thread, or too little work to be worth
 //! waking the pool, the whole range runs in place.
 //!
-//! The one use of `unsafe` in the core: handing each thread a `&mut` to its own disjoint range
-//! of a slice (the ranges never overlap, so no two threads alias an element).
+//! The uses of `unsafe` in the core: here, handing each thread a `&mut` to its own disjoint range
+//! of a slice (the ranges never overlap, so no two threads alias an element), and in [`team`],
+//! lending a pass's closure to the workers until they have all finished it.
 #![allow(unsafe_code)]
 
+mod team;
+
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Mutex, PoisonError};
 
 /// Default of [`min_items_per_thread`]: below this many items per thread a pass runs on the
 /// calling thread alone.
@@ -73,16 +78,25 @@ where
     if threads == 1 {
         return (len > 0).then(|| body(0, len));
     }
-    let results = rayon::broadcast(|ctx| {
-        let t = ctx.index();
-        if t < threads {
-            let (lo, hi) = (t * len / threads, (t + 1) * len / threads);
-            Some(body(lo, hi))
-        } else {
-            None
-        }
-    });
-    results.into_iter().flatten().reduce(reduce)
+    team::with_team(rayon::current_num_threads(), |team| {
+        let Some(team) = team.filter(|t| t.size() >= threads) else {
+            // Inside a pass, or the system gave fewer threads: the same ranges one after another.
+            return (0..threads)
+                .map(|t| body(t * len / threads, (t + 1) * len / threads))
+                .reduce(reduce);
+        };
+        let results: Vec<Mutex<Option<R>>> = (0..threads).map(|_| Mutex::new(None)).collect();
+        team.run(&|t| {
+            if t < threads {
+                let r = body(t * len / threads, (t + 1) * len / threads);
+                *results[t].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
+            }
+        });
+        results
+            .into_iter()
+            .filter_map(|r| r.into_inner().unwrap_or_else(PoisonError::into_inner))
+            .reduce(reduce)
+    })
 }
 
 /// Process `data` by contiguous ranges; `f(base, range)` gets the index of the range's first item.
