@@ -300,11 +300,11 @@ impl PairPass<'_> {
         .unwrap_or_default()
     }
 
-    /// One thread's range of pairs. Ellipses take the AVX2 build of the same code when the
-    /// processor has it (the results are identical: see [`lanes`](super::lanes)).
+    /// One thread's range of pairs, in the AVX2 build of the same code when the processor has
+    /// it (the results are identical: see [`lanes`](super::lanes)).
     fn chunk<S: Shape, const FRICTION: bool>(&self, base: usize, out: PairOut<'_>) -> PassReport {
         #[cfg(target_arch = "x86_64")]
-        if S::BATCH_WARM && super::lanes::avx2() {
+        if super::lanes::avx2() {
             // SAFETY: `avx2()` checked that this processor runs AVX2.
             #[allow(unsafe_code)]
             return unsafe { self.chunk_avx2::<S, FRICTION>(base, out) };
@@ -541,7 +541,43 @@ pub fn commit_springs(
     stage1: Option<(&StageBuffers, &[Dof])>,
     dt: f64,
 ) {
+    let commit = Commit { pairs, stage0, velocity0, stage1, dt };
     parallel::for_each(springs, |base, springs| {
+        #[cfg(target_arch = "x86_64")]
+        if super::lanes::avx2() {
+            // SAFETY: `avx2()` checked that this processor runs AVX2.
+            #[allow(unsafe_code)]
+            unsafe {
+                commit.range_avx2(base, springs)
+            };
+            return;
+        }
+        commit.range(base, springs);
+    });
+}
+
+/// The inputs of [`commit_springs`].
+#[derive(Clone, Copy)]
+struct Commit<'a> {
+    pairs: &'a PairList,
+    stage0: &'a StageBuffers,
+    velocity0: &'a [Dof],
+    stage1: Option<(&'a StageBuffers, &'a [Dof])>,
+    dt: f64,
+}
+
+impl Commit<'_> {
+    /// [`Commit::range`] compiled for AVX2 (the same operations; see [`lanes`](super::lanes)).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn range_avx2(&self, base: usize, springs: &mut [f64]) {
+        self.range(base, springs)
+    }
+
+    /// The springs of the pairs from `base` on.
+    #[inline(always)]
+    fn range(&self, base: usize, springs: &mut [f64]) {
+        let Commit { pairs, stage0, velocity0, stage1, dt } = *self;
         // This range's part of the pair list and the stage buffers, indexed by the offset.
         let range = base..base + springs.len();
         let (pi, pj) = (&pairs.i[range.clone()], &pairs.j[range.clone()]);
@@ -578,5 +614,5 @@ pub fn commit_springs(
                 }
             };
         }
-    });
+    }
 }

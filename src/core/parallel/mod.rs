@@ -37,7 +37,7 @@ pub fn set_min_items_per_thread(n: usize) {
     MIN_ITEMS.store(n.max(1), Ordering::Relaxed);
 }
 
-/// A mutable slice shared across the threads of a broadcast, each of which takes a disjoint
+/// A mutable slice shared across the threads of a pass, each of which takes a disjoint
 /// range of it.
 struct Shared<T>(*mut T, usize);
 
