@@ -216,23 +216,39 @@ thread_local! {
     static TEAM: std::cell::RefCell<Option<Team>> = const { std::cell::RefCell::new(None) };
 }
 
-/// Run `f` with this thread's team of `size` threads (made, or remade for another size, on
-/// first use), or `None` inside a pass (a worker, or the calling thread's own range), where
-/// the caller runs serially.
+/// The team of callers outside any rayon pool (tests that step a system directly, several at
+/// once): one for the process, so that concurrent callers do not each start `size − 1` spinning
+/// threads; a caller that finds it busy runs serially (the results are the same).
+static OUTSIDE_POOLS: Mutex<Option<Team>> = Mutex::new(None);
+
+/// Run `f` with a team of `size` threads, or with `None` where the caller runs serially: inside
+/// a pass (a worker, or the calling thread's own range), or when the process's team for callers
+/// outside a pool is busy. A thread of a rayon pool (a run inside
+/// [`with_pool`](crate::driver::with_pool)) has its own team, made on first use and remade for
+/// another size.
 pub fn with_team<T>(size: usize, f: impl FnOnce(Option<&Team>) -> T) -> T {
     if IN_TEAM.with(|t| t.get()) {
         return f(None);
     }
+    if rayon::current_thread_index().is_none() {
+        return match OUTSIDE_POOLS.try_lock() {
+            Ok(mut slot) => f(Some(sized(&mut slot, size))),
+            Err(std::sync::TryLockError::Poisoned(e)) => f(Some(sized(&mut e.into_inner(), size))),
+            Err(std::sync::TryLockError::WouldBlock) => f(None),
+        };
+    }
     TEAM.with(|cell| match cell.try_borrow_mut() {
-        Ok(mut slot) => {
-            if slot.as_ref().is_none_or(|t| t.size() != size) {
-                *slot = None;
-                *slot = Some(Team::new(size));
-            }
-            f(slot.as_ref())
-        }
+        Ok(mut slot) => f(Some(sized(&mut slot, size))),
         Err(_) => f(None),
     })
+}
+
+/// The team in `slot`, made or remade with `size` threads.
+fn sized(slot: &mut Option<Team>, size: usize) -> &Team {
+    if slot.as_ref().is_none_or(|t| t.size() != size) {
+        *slot = None;
+    }
+    slot.get_or_insert_with(|| Team::new(size))
 }
 
 #[cfg(test)]
@@ -292,16 +308,50 @@ mod tests {
 
     #[test]
     fn a_pass_inside_a_pass_runs_serially() {
-        with_team(2, |team| {
-            let team = team.expect("a team outside any pass");
-            let inner = AtomicUsize::new(0);
-            team.run(&|_| {
-                with_team(2, |t| {
-                    assert!(t.is_none());
-                    inner.fetch_add(1, Ordering::Relaxed);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("a pool");
+        pool.install(|| {
+            with_team(2, |team| {
+                let team = team.expect("a pool thread's own team");
+                assert_eq!(team.size(), 2);
+                let inner = AtomicUsize::new(0);
+                team.run(&|_| {
+                    with_team(2, |t| {
+                        assert!(t.is_none());
+                        inner.fetch_add(1, Ordering::Relaxed);
+                    });
                 });
+                assert_eq!(inner.load(Ordering::Relaxed), 2);
+            })
+        });
+    }
+
+    #[test]
+    fn callers_outside_pools_share_one_team_and_a_busy_one_runs_serially() {
+        use std::sync::Barrier;
+        let (held, checked) = (Barrier::new(2), Barrier::new(2));
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                // Other tests may hold the shared team for a moment: wait for it.
+                let deadline = Instant::now() + Duration::from_secs(30);
+                loop {
+                    let got = with_team(2, |t| {
+                        let Some(team) = t else { return false };
+                        assert_eq!(team.size(), 2);
+                        held.wait();
+                        checked.wait();
+                        true
+                    });
+                    if got {
+                        break;
+                    }
+                    assert!(Instant::now() < deadline, "the shared team stayed busy");
+                    std::thread::sleep(Duration::from_millis(1));
+                }
             });
-            assert_eq!(inner.load(Ordering::Relaxed), 2);
+            held.wait();
+            let busy = with_team(2, |t| t.is_none());
+            checked.wait();
+            assert!(busy, "a second caller outside pools got a team of its own");
         });
     }
 }
