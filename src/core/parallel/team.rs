@@ -254,7 +254,7 @@ fn sized(slot: &mut Option<Team>, size: usize) -> &Team {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::atomic::AtomicUsize;
+    use std::sync::atomic::{AtomicU64, AtomicUsize};
 
     #[test]
     fn every_thread_runs_every_pass_once() {
@@ -323,6 +323,59 @@ mod tests {
                 assert_eq!(inner.load(Ordering::Relaxed), 2);
             })
         });
+    }
+
+    /// A measurement, not a check (docs/BENCHMARKS.md, "Issue 13, eleventh step"): µs per pass
+    /// of a two-thread team and of `rayon::broadcast` over 1000 items, back to back and with
+    /// 20 µs of serial work between passes. `cargo test --release --lib -- --ignored
+    /// pass_cost --nocapture`.
+    #[test]
+    #[ignore]
+    fn pass_cost_of_the_team_and_of_rayon_broadcast() {
+        const ITEMS: usize = 1000;
+        const PASSES: u32 = 20_000;
+        let data: Vec<AtomicU64> = (0..ITEMS as u64).map(AtomicU64::new).collect();
+        let work = |lo: usize, hi: usize| {
+            for x in &data[lo..hi] {
+                let v = f64::from_bits(x.load(Ordering::Relaxed)).mul_add(1.0, 0.5).sqrt();
+                x.store(v.to_bits(), Ordering::Relaxed);
+            }
+        };
+        let gap = |serial: Duration| {
+            let t = Instant::now();
+            while t.elapsed() < serial {
+                std::hint::spin_loop();
+            }
+        };
+        let per_pass = |run: &dyn Fn(), serial: Duration| {
+            let t = Instant::now();
+            for _ in 0..PASSES {
+                run();
+                gap(serial);
+            }
+            (t.elapsed() - serial * PASSES).as_secs_f64() * 1e6 / f64::from(PASSES)
+        };
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("a pool");
+        let team = Team::new(2);
+        for serial in [Duration::ZERO, Duration::from_micros(20)] {
+            let alone = per_pass(&|| work(0, ITEMS), serial);
+            let team =
+                per_pass(&|| team.run(&|t| work(t * ITEMS / 2, (t + 1) * ITEMS / 2)), serial);
+            let rayon = pool.install(|| {
+                per_pass(
+                    &|| {
+                        rayon::broadcast(|c| {
+                            work(c.index() * ITEMS / 2, (c.index() + 1) * ITEMS / 2)
+                        });
+                    },
+                    serial,
+                )
+            });
+            println!(
+                "{serial:?} between passes: one thread {alone:.2} µs, team {team:.2} µs, \
+                 rayon::broadcast {rayon:.2} µs per pass"
+            );
+        }
     }
 
     #[test]
