@@ -47,6 +47,8 @@ fn sheared(alpha: f64) -> System {
 fn run_with_threads(mut s: System, threads: usize, steps: u64) -> System {
     // Split even this small system over all threads, so that the parallel passes really run.
     arrest::core::parallel::set_min_items_per_thread(1);
+    // And over three threads even on a two-core machine.
+    arrest::core::parallel::set_oversubscription(true);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| s.run(steps).unwrap());
     s

@@ -17,7 +17,7 @@
 
 mod team;
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 /// Default of [`min_items_per_thread`]: below this many items per thread a pass runs on the
@@ -61,8 +61,31 @@ impl<T> Shared<T> {
     }
 }
 
+/// The threads a pass may use: the rayon pool's (`--threads`), but no more than the processors
+/// this process may run on (affinity, cgroup quota). A team's threads wait by spinning, so more
+/// of them than processors would wait for each other: `--threads 4` on two cores ran 1.3 M
+/// particle-steps/s against 8.4 M at two (docs/BENCHMARKS.md, "Issue 13, eleventh step").
+fn team_size() -> usize {
+    use std::sync::OnceLock;
+    static PROCESSORS: OnceLock<usize> = OnceLock::new();
+    if OVERSUBSCRIBE.load(Ordering::Relaxed) {
+        return rayon::current_num_threads();
+    }
+    let processors =
+        *PROCESSORS.get_or_init(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    rayon::current_num_threads().min(processors)
+}
+
+static OVERSUBSCRIBE: AtomicBool = AtomicBool::new(false);
+
+/// Let passes use all of the rayon pool's threads even beyond the processors (tests set it to
+/// exercise more ranges than the machine has cores; results do not depend on it).
+pub fn set_oversubscription(allowed: bool) {
+    OVERSUBSCRIBE.store(allowed, Ordering::Relaxed);
+}
+
 fn threads_for(len: usize) -> usize {
-    let threads = rayon::current_num_threads();
+    let threads = team_size();
     let min = min_items_per_thread();
     if threads <= 1 || len < 2 * min { 1 } else { threads.min(len / min) }
 }
@@ -78,7 +101,7 @@ where
     if threads == 1 {
         return (len > 0).then(|| body(0, len));
     }
-    team::with_team(rayon::current_num_threads(), |team| {
+    team::with_team(team_size(), |team| {
         let Some(team) = team.filter(|t| t.size() >= threads) else {
             // Inside a pass, or the system gave fewer threads: the same ranges one after another.
             return (0..threads)
@@ -183,6 +206,7 @@ mod tests {
 
     #[test]
     fn ranges_cover_every_item_once_for_any_thread_count() {
+        set_oversubscription(true);
         for threads in [1, 2, 3, 4] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             for len in [0, 1, 255, 512, 1000, 4097] {
