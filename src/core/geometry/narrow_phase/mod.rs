@@ -707,7 +707,9 @@ pub fn contact_ellipses(
         let r2 = rx * rx + ry * ry;
         let qi = ei.quad(rx, ry);
         let qj = ej.quad(rx, ry);
-        let verdict = centre_line_verdict(qi, qj, r2);
+        // Coincident centres (r = 0) overlap; both sides of the test would vanish there.
+        let coincident = r2 == 0.0;
+        let verdict = if coincident { Some(false) } else { centre_line_verdict(qi, qj, r2) };
         if verdict == Some(true) {
             return (warm, None);
         }
@@ -716,10 +718,14 @@ pub fn contact_ellipses(
         } else {
             let si = qi.sqrt();
             let sj = qj.sqrt();
-            if si + sj <= r2 {
+            if !coincident && si + sj <= r2 {
                 return (warm, None);
             }
-            if warm.lambda().is_nan() { si / (si + sj) } else { warm.lambda() }
+            match (warm.lambda().is_nan(), coincident) {
+                (true, false) => si / (si + sj),
+                (true, true) => 0.5,
+                (false, _) => warm.lambda(),
+            }
         };
         let pw = perram_wertheim(ei, ej, rx, ry, lambda0);
         if !pw.overlap {
@@ -801,7 +807,8 @@ pub fn grown_apart_on_centre_line(
     let r2 = rx * rx + ry * ry;
     let si = ei.quad(rx, ry).sqrt();
     let sj = ej.quad(rx, ry).sqrt();
-    si + sj + 2.0 * margin * (1.0 + 1e-9) * r2.sqrt() <= r2
+    // Coincident centres overlap (both sides vanish at r = 0).
+    r2 > 0.0 && si + sj + 2.0 * margin * (1.0 + 1e-9) * r2.sqrt() <= r2
 }
 
 /// Contact of two discs of radii r_i, r_j with r = r_j − r_i: δ = r_i + r_j − |r|, exact.

@@ -221,3 +221,28 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
     // And the sample holds pairs that touch one step later, which must not be proven apart.
     assert!(touching > 0, "{touching} of {near} touching");
 }
+
+/// Coincident centres (r = 0, a degenerate start such as two particles placed on one point):
+/// the pair overlaps by the minimum of h_i(u) + h_j(u), and the normal starts along i's minor
+/// axis. For equal directions that is b_i + b_j along the common minor axis.
+#[test]
+fn coincident_centres_overlap_by_the_smallest_sum_of_supports() {
+    let theta = 0.4;
+    let ei = Ellipse::new(1.0, 2.0, 0.9, 0.3, theta);
+    let ej = Ellipse::new(1.0, 2.0, 0.6, 0.2, theta);
+    let (warm, g) = contact_ellipses(&ei, &ej, 0.0, 0.0, PairWarmStart::COLD);
+    let g = g.expect("coincident ellipses overlap");
+    assert!(warm.in_contact());
+    assert!((g.overlap - 0.5).abs() < 1e-12, "overlap {} against b_i + b_j = 0.5", g.overlap);
+    let (ex, ey) = (theta.cos(), theta.sin());
+    assert!((g.nx * ex + g.ny * ey).abs() < 1e-9, "the normal is along the minor axis");
+    assert!((g.nx.hypot(g.ny) - 1.0).abs() < 1e-12);
+    // The pruned pair list keeps such a pair.
+    assert!(!grown_apart_on_centre_line(&ei, &ej, 0.0, 0.0, 0.05));
+    // Different directions: the brute-force minimum of h_i + h_j.
+    let ej = Ellipse::new(1.0, 2.0, 0.6, 0.2, 1.3);
+    let (_, g) = contact_ellipses(&ei, &ej, 0.0, 0.0, PairWarmStart::COLD);
+    let g = g.expect("coincident ellipses overlap");
+    let mtd = brute_force_mtd(&ei, &ej, 0.0, 0.0);
+    assert!((g.overlap - mtd).abs() < 1e-9, "overlap {} against {mtd}", g.overlap);
+}
