@@ -1,8 +1,9 @@
 //! Deterministic data parallelism. Every pass computes each item (a pair, a particle) from
 //! inputs that do not depend on how the items are split, so the split can follow the hardware:
-//! the items are cut into one contiguous range per thread, each thread always takes the same
-//! range (a [`team`] of threads that stays awake between the passes of a step), and per-range
-//! reports are combined in range order. Results are bit-identical for any number of threads.
+//! the items are cut into one contiguous range per thread, each thread takes the same range in
+//! every pass (a [`team`] of threads that stays awake between the passes of a step) and, when
+//! done, the pieces of other ranges not yet taken; per-piece reports are combined in item
+//! order. Results are bit-identical for any number of threads.
 //! The number of threads is that of the rayon pool the caller runs in (`--threads`).
 //!
 //! Static ranges keep each thread on the same part of the (height-sorted) packing in every
@@ -84,6 +85,9 @@ pub fn set_oversubscription(allowed: bool) {
     OVERSUBSCRIBE.store(allowed, Ordering::Relaxed);
 }
 
+/// Pieces of each thread's range of a pass: the units another thread can take over.
+const CHUNKS: usize = 4;
+
 fn threads_for(len: usize) -> usize {
     let threads = team_size();
     let min = min_items_per_thread();
@@ -108,11 +112,22 @@ where
                 .map(|t| body(t * len / threads, (t + 1) * len / threads))
                 .reduce(reduce);
         };
-        let results: Vec<Mutex<Option<R>>> = (0..threads).map(|_| Mutex::new(None)).collect();
+        // Thread t's range in CHUNKS pieces; each thread does its own range's pieces first
+        // (the same items in every pass), then any piece another thread has not taken (one the
+        // system is not running, or slow), so no thread waits for one that does not come.
+        let chunks = threads * CHUNKS;
+        let next: Vec<AtomicUsize> = (0..threads).map(|t| AtomicUsize::new(t * CHUNKS)).collect();
+        let results: Vec<Mutex<Option<R>>> = (0..chunks).map(|_| Mutex::new(None)).collect();
         team.run(&|t| {
-            if t < threads {
-                let r = body(t * len / threads, (t + 1) * len / threads);
-                *results[t].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
+            for owner in (0..threads).map(|k| (t + k) % threads) {
+                loop {
+                    let c = next[owner].fetch_add(1, Ordering::Relaxed);
+                    if c >= (owner + 1) * CHUNKS {
+                        break;
+                    }
+                    let r = body(c * len / chunks, (c + 1) * len / chunks);
+                    *results[c].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
+                }
             }
         });
         results

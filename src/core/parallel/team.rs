@@ -1,6 +1,5 @@
 //! The threads that run the passes of a step: a team of `size − 1` workers beside the calling
-//! thread, which each take the same range in every pass ([`Team::run`]) and stay awake between
-//! passes.
+//! thread, which stay awake between passes ([`Team::run`]).
 //!
 //! Why not `rayon::broadcast`: a step is five short passes (tens of µs at N = 1000) separated by
 //! short serial parts, and rayon's idle workers fall asleep within a few dozen `yield`s. On a
@@ -11,9 +10,12 @@
 //! parks on a condition variable: while a run steps, the workers never sleep; when it stops
 //! (a paused viewer, the end of a run) they park and cost nothing.
 //!
-//! The calling thread publishes the pass as a borrowed closure, runs range 0 itself and waits
-//! for the workers before it returns (also when its own range panics), so the closure outlives
-//! every use. A worker's panic is caught and resumed on the calling thread.
+//! The calling thread publishes the pass as a borrowed closure and runs it itself; a worker
+//! joins the pass if it is still open when the worker sees it. When the caller's own call
+//! returns it closes the pass and waits only for the workers that joined (also when its call
+//! panics), so the closure outlives every use, and a worker the operating system has not run
+//! (a busy machine, another process's threads) delays nothing: the caller's call finishes the
+//! pass without it. A worker's panic is caught and resumed on the calling thread.
 #![allow(unsafe_code)]
 
 use std::any::Any;
@@ -34,14 +36,20 @@ pub const PARK_AFTER: Duration = Duration::from_millis(2);
 /// only as the workers' erased copy, see [`Team::run`]).
 type Job = dyn Fn(usize) + Sync + 'static;
 
+/// In [`Shared::gate`]: the pass is open to workers.
+const OPEN: u64 = 1 << 31;
+/// In [`Shared::gate`]: the workers that joined the pass and have not finished it.
+const JOINED: u64 = OPEN - 1;
+
 struct Shared {
-    /// Incremented to start a pass (and to stop).
+    /// The number of the current pass, set to start one (and incremented to stop).
     epoch: AtomicU64,
     stop: AtomicBool,
-    /// Workers still running the current pass.
-    pending: AtomicUsize,
+    /// The low 32 bits of the current pass's number (above bit 32), [`OPEN`] while workers may
+    /// join it, and the count of [`JOINED`] workers.
+    gate: AtomicU64,
     /// The current pass; written by the calling thread only while no worker runs one (before
-    /// the epoch's release increment, after `pending` reached 0).
+    /// the gate opens with release, after it closed and no joined worker was left).
     job: UnsafeCell<Option<*const Job>>,
     /// Workers parked (or about to) on `wake`.
     sleepers: AtomicUsize,
@@ -49,6 +57,9 @@ struct Shared {
     wake: Condvar,
     /// The first panic of a worker in the current pass.
     panic: Mutex<Option<Box<dyn Any + Send>>>,
+    /// Tests hold it to keep workers from joining, as a system that does not run them would.
+    #[cfg(test)]
+    hold: Mutex<()>,
 }
 
 // SAFETY: `job` is written only between passes (see the field) and read by workers after the
@@ -73,12 +84,14 @@ impl Team {
         let shared = Arc::new(Shared {
             epoch: AtomicU64::new(0),
             stop: AtomicBool::new(false),
-            pending: AtomicUsize::new(0),
+            gate: AtomicU64::new(0),
             job: UnsafeCell::new(None),
             sleepers: AtomicUsize::new(0),
             lock: Mutex::new(()),
             wake: Condvar::new(),
             panic: Mutex::new(None),
+            #[cfg(test)]
+            hold: Mutex::new(()),
         });
         let mut workers = Vec::with_capacity(size.saturating_sub(1));
         for index in 1..size {
@@ -99,21 +112,25 @@ impl Team {
         self.workers.len() + 1
     }
 
-    /// Run `job(t)` for every t in 0..size(), t = 0 on the calling thread, and return when all
-    /// have finished. A panic in any of them is resumed here.
-    pub fn run(&self, job: &(dyn Fn(usize) + Sync)) {
+    /// Run a pass: `job(0)` on the calling thread, and `job(t)` on each worker t (1..size())
+    /// that joins in time; return when every call has finished. The calls must together do the
+    /// pass's work, and the caller's alone must be able to do all of it (workers may not come).
+    /// A panic in any of them is resumed here. `&mut`: one pass at a time.
+    pub fn run(&mut self, job: &(dyn Fn(usize) + Sync)) {
         let s = &*self.shared;
         // SAFETY: the lifetime is erased for the workers' copy of the pointer; this function
-        // does not return (nor unwind, see `Joined`) before every worker has finished with it.
+        // does not return (nor unwind, see `Closed`) before every worker that joined has
+        // finished with it, and no other worker reads it.
         let erased: *const Job =
             unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), &'static Job>(job) };
-        // SAFETY: no worker runs a pass now (`pending` is 0), so none reads `job`.
+        // SAFETY: the gate is closed and no worker is joined, so none reads `job`.
         unsafe { *s.job.get() = Some(erased) };
-        s.pending.store(self.workers.len(), Ordering::Relaxed);
-        s.epoch.fetch_add(1, Ordering::SeqCst);
+        let pass = s.epoch.load(Ordering::Relaxed).wrapping_add(1);
+        s.gate.store(tag(pass), Ordering::Release);
+        s.epoch.store(pass, Ordering::SeqCst);
         wake_sleepers(s);
         {
-            let _joined = Joined(s);
+            let _closed = Closed(s);
             job(0);
         }
         if let Some(p) = lock(&s.panic).take() {
@@ -122,13 +139,33 @@ impl Team {
     }
 }
 
-/// Waits, when dropped, until the workers have finished the current pass.
-struct Joined<'a>(&'a Shared);
+/// The gate of pass `pass`, open, nobody joined.
+fn tag(pass: u64) -> u64 {
+    (pass << 32) | OPEN
+}
 
-impl Drop for Joined<'_> {
+/// Join pass `pass` if it is still open.
+fn join(s: &Shared, pass: u64) -> bool {
+    let mut g = s.gate.load(Ordering::Acquire);
+    loop {
+        if g & !JOINED != tag(pass) {
+            return false;
+        }
+        match s.gate.compare_exchange_weak(g, g + 1, Ordering::AcqRel, Ordering::Acquire) {
+            Ok(_) => return true,
+            Err(now) => g = now,
+        }
+    }
+}
+
+/// Closes the pass when dropped and waits until the workers that joined it have finished.
+struct Closed<'a>(&'a Shared);
+
+impl Drop for Closed<'_> {
     fn drop(&mut self) {
+        self.0.gate.fetch_and(!OPEN, Ordering::AcqRel);
         let mut spins = 0_u32;
-        while self.0.pending.load(Ordering::Acquire) != 0 {
+        while self.0.gate.load(Ordering::Acquire) & JOINED != 0 {
             spins = spins.saturating_add(1);
             if spins < SPINS {
                 std::hint::spin_loop();
@@ -161,7 +198,7 @@ impl Drop for Team {
     }
 }
 
-/// A worker: wait for each pass, run it, report it done.
+/// A worker: wait for each pass, join it if it is still open, run it, leave.
 fn work(s: &Shared, index: usize) {
     IN_TEAM.with(|t| t.set(true));
     let mut seen = 0;
@@ -170,15 +207,20 @@ fn work(s: &Shared, index: usize) {
         if s.stop.load(Ordering::SeqCst) {
             return;
         }
-        // SAFETY: written before the epoch this thread acquired; the closure lives until
-        // `pending` reaches 0, which this thread's decrement below precedes.
+        #[cfg(test)]
+        drop(lock(&s.hold));
+        if !join(s, seen) {
+            continue;
+        }
+        // SAFETY: written before the gate opened (release), which the join acquired; the
+        // closure lives until the caller has seen this worker leave, below.
         if let Some(job) = unsafe { *s.job.get() } {
             let job = unsafe { &*job };
             if let Err(p) = catch_unwind(AssertUnwindSafe(|| job(index))) {
                 lock(&s.panic).get_or_insert(p);
             }
         }
-        s.pending.fetch_sub(1, Ordering::Release);
+        s.gate.fetch_sub(1, Ordering::Release);
     }
 }
 
@@ -226,7 +268,7 @@ static OUTSIDE_POOLS: Mutex<Option<Team>> = Mutex::new(None);
 /// outside a pool is busy. A thread of a rayon pool (a run inside
 /// [`with_pool`](crate::driver::with_pool)) has its own team, made on first use and remade for
 /// another size.
-pub fn with_team<T>(size: usize, f: impl FnOnce(Option<&Team>) -> T) -> T {
+pub fn with_team<T>(size: usize, f: impl FnOnce(Option<&mut Team>) -> T) -> T {
     if IN_TEAM.with(|t| t.get()) {
         return f(None);
     }
@@ -244,7 +286,7 @@ pub fn with_team<T>(size: usize, f: impl FnOnce(Option<&Team>) -> T) -> T {
 }
 
 /// The team in `slot`, made or remade with `size` threads.
-fn sized(slot: &mut Option<Team>, size: usize) -> &Team {
+fn sized(slot: &mut Option<Team>, size: usize) -> &mut Team {
     if slot.as_ref().is_none_or(|t| t.size() != size) {
         *slot = None;
     }
@@ -256,45 +298,100 @@ mod tests {
     use super::*;
     use std::sync::atomic::{AtomicU64, AtomicUsize};
 
+    /// Until `deadline` (a loaded machine may be slow to run a thread), whether `cond` holds.
+    fn eventually(cond: impl Fn() -> bool) -> bool {
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while !cond() {
+            if Instant::now() > deadline {
+                return false;
+            }
+            std::thread::yield_now();
+        }
+        true
+    }
+
     #[test]
-    fn every_thread_runs_every_pass_once() {
-        let team = Team::new(3);
+    fn every_item_of_every_pass_is_done_once_by_whoever_joins() {
+        let mut team = Team::new(3);
         assert_eq!(team.size(), 3);
-        let counts: Vec<AtomicUsize> = (0..3).map(|_| AtomicUsize::new(0)).collect();
+        let calls: Vec<AtomicUsize> = (0..3).map(|_| AtomicUsize::new(0)).collect();
+        let done: Vec<AtomicUsize> = (0..64).map(|_| AtomicUsize::new(0)).collect();
         for _ in 0..1000 {
+            let next = AtomicUsize::new(0);
             team.run(&|t| {
-                counts[t].fetch_add(1, Ordering::Relaxed);
+                calls[t].fetch_add(1, Ordering::Relaxed);
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(d) = done.get(k) else { break };
+                    d.fetch_add(1, Ordering::Relaxed);
+                }
             });
         }
-        assert!(counts.iter().all(|c| c.load(Ordering::Relaxed) == 1000));
+        assert!(done.iter().all(|d| d.load(Ordering::Relaxed) == 1000), "each item once a pass");
+        assert_eq!(calls[0].load(Ordering::Relaxed), 1000, "the caller runs every pass");
+        assert!(calls[1..].iter().all(|c| c.load(Ordering::Relaxed) <= 1000));
+    }
+
+    #[test]
+    fn a_worker_that_does_not_come_delays_nothing() {
+        let mut team = Team::new(2);
+        let calls: Vec<AtomicUsize> = (0..2).map(|_| AtomicUsize::new(0)).collect();
+        let pass = |team: &mut Team| {
+            team.run(&|t| {
+                calls[t].fetch_add(1, Ordering::Relaxed);
+            })
+        };
+        {
+            // The worker cannot join while this is held (as if the system did not run it).
+            let shared = Arc::clone(&team.shared);
+            let _held = lock(&shared.hold);
+            for _ in 0..100 {
+                pass(&mut team);
+            }
+            assert_eq!(calls[0].load(Ordering::Relaxed), 100);
+            assert_eq!(calls[1].load(Ordering::Relaxed), 0, "the passes closed without it");
+        }
+        // Released, it joins the next passes that are open long enough, and only those.
+        team.run(&|t| {
+            calls[t].fetch_add(1, Ordering::Relaxed);
+            if t == 0 {
+                assert!(eventually(|| calls[1].load(Ordering::Relaxed) == 1), "the worker joins");
+            }
+        });
+        assert_eq!(calls[1].load(Ordering::Relaxed), 1);
     }
 
     #[test]
     fn parked_workers_wake_for_the_next_pass() {
-        let team = Team::new(2);
-        let hits = AtomicUsize::new(0);
-        for _ in 0..3 {
-            team.run(&|_| {
-                hits.fetch_add(1, Ordering::Relaxed);
+        let mut team = Team::new(2);
+        for round in 1..=3 {
+            let worker = AtomicUsize::new(0);
+            assert!(
+                eventually(|| team.shared.sleepers.load(Ordering::SeqCst) == 1),
+                "the worker parked before pass {round}"
+            );
+            // The caller's call waits for the parked worker to come.
+            team.run(&|t| {
+                if t == 1 {
+                    worker.fetch_add(1, Ordering::Relaxed);
+                } else {
+                    assert!(eventually(|| worker.load(Ordering::Relaxed) == 1), "it woke");
+                }
             });
-            // Parks after PARK_AFTER; a loaded machine may take longer to schedule it.
-            let deadline = Instant::now() + Duration::from_secs(5);
-            while team.shared.sleepers.load(Ordering::SeqCst) == 0 && Instant::now() < deadline {
-                std::thread::sleep(PARK_AFTER);
-            }
-            assert_eq!(team.shared.sleepers.load(Ordering::SeqCst), 1, "the worker parked");
         }
-        assert_eq!(hits.load(Ordering::Relaxed), 6);
     }
 
     #[test]
     fn a_workers_panic_reaches_the_caller_and_the_team_goes_on() {
-        let team = Team::new(2);
+        let mut team = Team::new(2);
+        let came = AtomicBool::new(false);
         let r = catch_unwind(AssertUnwindSafe(|| {
             team.run(&|t| {
                 if t == 1 {
+                    came.store(true, Ordering::SeqCst);
                     panic!("in the worker");
                 }
+                assert!(eventually(|| came.load(Ordering::SeqCst)));
             })
         }));
         let msg = r.expect_err("the panic is resumed").downcast::<&str>().map(|m| *m);
@@ -303,7 +400,7 @@ mod tests {
         team.run(&|_| {
             hits.fetch_add(1, Ordering::Relaxed);
         });
-        assert_eq!(hits.load(Ordering::Relaxed), 2);
+        assert!(hits.load(Ordering::Relaxed) >= 1);
     }
 
     #[test]
@@ -320,13 +417,13 @@ mod tests {
                         inner.fetch_add(1, Ordering::Relaxed);
                     });
                 });
-                assert_eq!(inner.load(Ordering::Relaxed), 2);
+                assert!(inner.load(Ordering::Relaxed) >= 1);
             })
         });
     }
 
     /// A measurement, not a check (docs/BENCHMARKS.md, "Issue 13, eleventh step"): µs per pass
-    /// of a two-thread team and of `rayon::broadcast` over 1000 items, back to back and with
+    /// of a two-thread team (`parallel::for_each`) and of `rayon::broadcast` over 1000 items, back to back and with
     /// 20 µs of serial work between passes. `cargo test --release --lib -- --ignored
     /// pass_cost --nocapture`.
     #[test]
@@ -347,7 +444,7 @@ mod tests {
                 std::hint::spin_loop();
             }
         };
-        let per_pass = |run: &dyn Fn(), serial: Duration| {
+        let per_pass = |run: &mut dyn FnMut(), serial: Duration| {
             let t = Instant::now();
             for _ in 0..PASSES {
                 run();
@@ -356,14 +453,23 @@ mod tests {
             (t.elapsed() - serial * PASSES).as_secs_f64() * 1e6 / f64::from(PASSES)
         };
         let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().expect("a pool");
-        let team = Team::new(2);
+        let mut slots = vec![(); ITEMS];
         for serial in [Duration::ZERO, Duration::from_micros(20)] {
-            let alone = per_pass(&|| work(0, ITEMS), serial);
-            let team =
-                per_pass(&|| team.run(&|t| work(t * ITEMS / 2, (t + 1) * ITEMS / 2)), serial);
+            let alone = per_pass(&mut || work(0, ITEMS), serial);
+            // The passes' own path: `parallel::for_each` on a two-thread pool's team.
+            let team = pool.install(|| {
+                per_pass(
+                    &mut || {
+                        crate::core::parallel::for_each(&mut slots, |base, s| {
+                            work(base, base + s.len())
+                        })
+                    },
+                    serial,
+                )
+            });
             let rayon = pool.install(|| {
                 per_pass(
-                    &|| {
+                    &mut || {
                         rayon::broadcast(|c| {
                             work(c.index() * ITEMS / 2, (c.index() + 1) * ITEMS / 2)
                         });
