@@ -221,12 +221,9 @@ impl ParticlePass<'_> {
         let load = |f: &dyn Fn(usize) -> f64| F4(std::array::from_fn(f));
         for g in 0..groups {
             let o = g * LANES;
-            // The group's incidence offsets in one slice (one bounds check for the five).
-            let offsets = &self.pairs.incidence_offsets[base + o..base + o + LANES + 1];
             let mut force = [Dof::default(); LANES];
-            for (l, f) in force.iter_mut().enumerate() {
-                let entries = &self.pairs.incidence[offsets[l] as usize..offsets[l + 1] as usize];
-                *f = gather_entries(self.force, entries);
+            for (f, e) in force.iter_mut().zip(self.pairs.incident_run(base + o, LANES)) {
+                *f = gather_entries(self.force, e);
             }
             let q = &pose[o..o + LANES];
             let (ux, uy, omega) = self.velocity(

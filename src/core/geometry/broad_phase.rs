@@ -74,6 +74,14 @@ impl PairList {
         let hi = self.incidence_offsets[p + 1] as usize;
         &self.incidence[lo..hi]
     }
+
+    /// [`PairList::incident`] of the `count` particles from `first` on, in order, their offsets
+    /// read as one slice (one bounds check for all: the particle pass's groups).
+    #[inline(always)]
+    pub fn incident_run(&self, first: usize, count: usize) -> impl Iterator<Item = &[u32]> {
+        let offsets = &self.incidence_offsets[first..first + count + 1];
+        offsets.windows(2).map(|w| &self.incidence[w[0] as usize..w[1] as usize])
+    }
 }
 
 /// Reusable scratch memory for building pair lists.

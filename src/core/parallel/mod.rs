@@ -13,7 +13,7 @@
 //!
 //! The uses of `unsafe` in the core: here, handing each thread a `&mut` to its own disjoint range
 //! of a slice (the ranges never overlap, so no two threads alias an element), and in [`team`],
-//! lending a pass's closure to the workers until they have all finished it.
+//! lending a pass's closure to the workers that joined it until they have finished it.
 #![allow(unsafe_code)]
 
 mod team;
@@ -88,29 +88,30 @@ pub fn set_oversubscription(allowed: bool) {
 /// Pieces of each thread's range of a pass: the units another thread can take over.
 const CHUNKS: usize = 4;
 
-fn threads_for(len: usize) -> usize {
-    let threads = team_size();
+/// How many of a team of `size` threads a pass of `len` items is cut for.
+fn threads_for(len: usize, size: usize) -> usize {
     let min = min_items_per_thread();
-    if threads <= 1 || len < 2 * min { 1 } else { threads.min(len / min) }
+    if size <= 1 || len < 2 * min { 1 } else { size.min(len / min) }
 }
 
-/// Run `body(t, lo, hi)` for each thread's range of `len` items and reduce the reports.
+/// Run `body(lo, hi)` over the pieces [lo, hi) of `len` items, on this thread's team, and reduce
+/// the reports in item order.
 fn split<R, F, G>(len: usize, body: F, reduce: G) -> Option<R>
 where
     R: Send,
     F: Fn(usize, usize) -> R + Sync,
     G: Fn(R, R) -> R,
 {
-    let threads = threads_for(len);
+    let size = team_size();
+    let threads = threads_for(len, size);
     if threads == 1 {
         return (len > 0).then(|| body(0, len));
     }
-    team::with_team(team_size(), |team| {
-        let Some(team) = team.filter(|t| t.size() >= threads) else {
-            // Inside a pass, or the system gave fewer threads: the same ranges one after another.
-            return (0..threads)
-                .map(|t| body(t * len / threads, (t + 1) * len / threads))
-                .reduce(reduce);
+    team::with_team(size, |team| {
+        let Some(team) = team else {
+            // Inside a pass, or the process's shared team is busy: all of it here (every
+            // item's result is the same however the items are cut).
+            return Some(body(0, len));
         };
         // Thread t's range in CHUNKS pieces; each thread does its own range's pieces first
         // (the same items in every pass), then any piece another thread has not taken (one the
@@ -150,29 +151,6 @@ where
     let a = Shared::new(data);
     // Safety: `split` gives each call a disjoint [lo, hi).
     split(len, |lo, hi| f(lo, unsafe { a.range(lo, hi) }), reduce)
-}
-
-/// The same over three slices of equal length, split alike.
-pub fn map_reduce3<A, B, C, R, F, G>(
-    a: &mut [A],
-    b: &mut [B],
-    c: &mut [C],
-    f: F,
-    reduce: G,
-) -> Option<R>
-where
-    A: Send,
-    B: Send,
-    C: Send,
-    R: Send,
-    F: Fn(usize, &mut [A], &mut [B], &mut [C]) -> R + Sync,
-    G: Fn(R, R) -> R,
-{
-    let len = a.len();
-    assert!(b.len() == len && c.len() == len, "slices of different lengths");
-    let (a, b, c) = (Shared::new(a), Shared::new(b), Shared::new(c));
-    // Safety: disjoint ranges of three distinct slices.
-    split(len, |lo, hi| unsafe { f(lo, a.range(lo, hi), b.range(lo, hi), c.range(lo, hi)) }, reduce)
 }
 
 /// The same over four slices of equal length, split alike.

@@ -164,15 +164,23 @@ struct Closed<'a>(&'a Shared);
 impl Drop for Closed<'_> {
     fn drop(&mut self) {
         self.0.gate.fetch_and(!OPEN, Ordering::AcqRel);
-        let mut spins = 0_u32;
+        let mut spins = 0;
         while self.0.gate.load(Ordering::Acquire) & JOINED != 0 {
-            spins = spins.saturating_add(1);
-            if spins < SPINS {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
+            back_off(&mut spins);
         }
+    }
+}
+
+/// One round of waiting: [`SPINS`] busy rounds, then a `yield` each (another thread of the
+/// machine may need this processor). Returns whether it yielded.
+fn back_off(spins: &mut u32) -> bool {
+    if *spins < SPINS {
+        *spins += 1;
+        std::hint::spin_loop();
+        false
+    } else {
+        std::thread::yield_now();
+        true
     }
 }
 
@@ -227,18 +235,13 @@ fn work(s: &Shared, index: usize) {
 /// The epoch after `seen`: spinning, then yielding, then parked.
 fn next_epoch(s: &Shared, seen: u64) -> u64 {
     let start = Instant::now();
-    let mut spins = 0_u32;
+    let mut spins = 0;
     loop {
         let e = s.epoch.load(Ordering::Acquire);
         if e != seen {
             return e;
         }
-        if spins < SPINS {
-            spins += 1;
-            std::hint::spin_loop();
-        } else if start.elapsed() < PARK_AFTER {
-            std::thread::yield_now();
-        } else {
+        if back_off(&mut spins) && start.elapsed() >= PARK_AFTER {
             let guard = lock(&s.lock);
             s.sleepers.fetch_add(1, Ordering::SeqCst);
             let guard = s
@@ -334,23 +337,29 @@ mod tests {
 
     #[test]
     fn a_worker_that_does_not_come_delays_nothing() {
-        let mut team = Team::new(2);
-        let calls: Vec<AtomicUsize> = (0..2).map(|_| AtomicUsize::new(0)).collect();
-        let pass = |team: &mut Team| {
-            team.run(&|t| {
-                calls[t].fetch_add(1, Ordering::Relaxed);
-            })
-        };
-        {
-            // The worker cannot join while this is held (as if the system did not run it).
-            let shared = Arc::clone(&team.shared);
-            let _held = lock(&shared.hold);
+        let team = Team::new(2);
+        let calls: Arc<[AtomicUsize; 2]> = Arc::new([AtomicUsize::new(0), AtomicUsize::new(0)]);
+        // The worker cannot join while this is held (as if the system did not run it).
+        let shared = Arc::clone(&team.shared);
+        let held = lock(&shared.hold);
+        let (done, finished) = std::sync::mpsc::channel();
+        let c = Arc::clone(&calls);
+        std::thread::spawn(move || {
+            let mut team = team;
             for _ in 0..100 {
-                pass(&mut team);
+                team.run(&|t| {
+                    c[t].fetch_add(1, Ordering::Relaxed);
+                });
             }
-            assert_eq!(calls[0].load(Ordering::Relaxed), 100);
-            assert_eq!(calls[1].load(Ordering::Relaxed), 0, "the passes closed without it");
-        }
+            let _ = done.send(team);
+        });
+        // A caller that waited for the held worker would never get here: fail, not hang.
+        let mut team = finished
+            .recv_timeout(Duration::from_secs(30))
+            .expect("the passes finished without the held worker");
+        assert_eq!(calls[0].load(Ordering::Relaxed), 100);
+        assert_eq!(calls[1].load(Ordering::Relaxed), 0, "the passes closed without it");
+        drop(held);
         // Released, it joins the next passes that are open long enough, and only those.
         team.run(&|t| {
             calls[t].fetch_add(1, Ordering::Relaxed);
