@@ -707,9 +707,7 @@ pub fn contact_ellipses(
         let r2 = rx * rx + ry * ry;
         let qi = ei.quad(rx, ry);
         let qj = ej.quad(rx, ry);
-        // Coincident centres (r = 0) overlap; both sides of the test would vanish there.
-        let coincident = r2 == 0.0;
-        let verdict = if coincident { Some(false) } else { centre_line_verdict(qi, qj, r2) };
+        let verdict = centre_line_verdict(qi, qj, r2);
         if verdict == Some(true) {
             return (warm, None);
         }
@@ -718,6 +716,9 @@ pub fn contact_ellipses(
         } else {
             let si = qi.sqrt();
             let sj = qj.sqrt();
+            // Coincident centres (r = 0, left here by the verdict) overlap: both sides of the
+            // test vanish there.
+            let coincident = r2 == 0.0;
             if !coincident && si + sj <= r2 {
                 return (warm, None);
             }
@@ -768,6 +769,8 @@ pub fn contact_ellipses(
 /// beyond 10⁻⁸ relative) exceed the rounding of both forms by six orders of magnitude, so a
 /// verdict given here is the one the rooted test gives: results are bit-identical to always
 /// taking the roots (the unit test `the_root_free_centre_line_test_agrees_with_the_rooted_one`).
+/// "Beyond" is strict, so coincident centres (R = 0, where the margin vanishes and the rooted test
+/// would wrongly say apart) are left to the caller.
 #[inline(always)]
 fn centre_line_verdict(qi: f64, qj: f64, r2: f64) -> Option<bool> {
     const D_MARGIN: f64 = 1e-6;
@@ -779,7 +782,7 @@ fn centre_line_verdict(qi: f64, qj: f64, r2: f64) -> Option<bool> {
         // qi + qj > R² already: √qi + √qj ≥ √(qi + qj) > R.
         return Some(false);
     }
-    if d >= D_MARGIN * rr {
+    if d > D_MARGIN * rr {
         let d2 = d * d;
         if d2 >= four_q * (1.0 + PRODUCT_MARGIN) {
             return Some(true);

@@ -176,7 +176,9 @@ fn the_root_free_centre_line_test_agrees_with_the_rooted_one() {
     // lie within the margins.
     assert!(decided > total / 2, "{decided} of {total} decided");
     assert_eq!(centre_line_verdict(f64::NAN, 1.0, 1.0), None);
-    assert_eq!(centre_line_verdict(0.0, 0.0, 0.0), Some(rooted(0.0, 0.0, 0.0)));
+    // Coincident centres: not decided here (the rooted test's "apart" is wrong at r = 0; see
+    // `coincident_centres_overlap_by_the_smallest_sum_of_supports`).
+    assert_eq!(centre_line_verdict(0.0, 0.0, 0.0), None);
 }
 
 /// A pair proven apart at its last λ by [`apart_at`] gets from the full solver exactly what the
