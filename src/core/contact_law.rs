@@ -285,14 +285,7 @@ impl PairPass<'_> {
             &mut out.warm,
             &mut out.start,
             |base, force, contact, warm_out, start| {
-                let out = PairOut {
-                    force,
-                    contact,
-                    warm_out,
-                    start,
-                    report: PassReport::default(),
-                    cap_per_overlap,
-                };
+                let out = PairOut { force, contact, warm_out, start, cap_per_overlap };
                 self.chunk::<S, FRICTION>(base, out)
             },
             PassReport::merge,
@@ -332,6 +325,9 @@ impl PairPass<'_> {
         base: usize,
         mut out: PairOut<'_>,
     ) -> PassReport {
+        // A local, not a field of `out`: stores through the output slices could alias a field
+        // for all the compiler knows, so it would load and store it at every contact.
+        let mut report = PassReport::default();
         let mut queue = [0_u32; BLOCK];
         let mut queue_scale = [0.0_f64; BLOCK];
         let mut inputs = [WarmLanesIn::default(); BLOCK / LANES];
@@ -377,7 +373,7 @@ impl PairPass<'_> {
                 }
                 let (warm, geometry) = S::contact(bi, bj, rx, ry, warm);
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale };
-                self.finish::<FRICTION>(at, warm, geometry, &mut out);
+                self.finish::<FRICTION>(at, warm, geometry, &mut out, &mut report);
             }
             // The block's warm contacts, LANES at a time; a short last group repeats its
             // first pair in the spare lanes (computed, never used).
@@ -393,16 +389,16 @@ impl PairPass<'_> {
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale: queue_scale[q] };
                 // Each outcome finishes on its own path, so no result is carried between them.
                 if let Some((warm, geometry)) = solved[q / LANES].lane(q % LANES) {
-                    self.finish::<FRICTION>(at, warm, geometry, &mut out);
+                    self.finish::<FRICTION>(at, warm, geometry, &mut out, &mut report);
                 } else {
                     let (warm, geometry) =
                         S::contact(&self.bodies[i], &self.bodies[j], rx, ry, warm_in[off]);
-                    self.finish::<FRICTION>(at, warm, geometry, &mut out);
+                    self.finish::<FRICTION>(at, warm, geometry, &mut out, &mut report);
                 }
             }
             start = end;
         }
-        out.report
+        report
     }
 
     /// The forces, spring, torques and outputs of pair k (at `off` in the range) from its
@@ -414,6 +410,7 @@ impl PairPass<'_> {
         warm: PairWarmStart,
         geometry: Option<ContactGeometry>,
         out: &mut PairOut<'_>,
+        report: &mut PassReport,
     ) {
         let PairAt { k, off, i, j, rx, ry, scale } = at;
         out.warm_out[off] = warm;
@@ -421,7 +418,6 @@ impl PairPass<'_> {
             out.force[off] = NO_FORCE;
             return;
         };
-        let report = &mut out.report;
         let kn = self.normal_stiffness;
         let kt = self.tangential_stiffness;
         report.contacts += 1;
@@ -500,7 +496,6 @@ struct PairOut<'o> {
     contact: &'o mut [PairContact],
     warm_out: &'o mut [PairWarmStart],
     start: &'o mut [[f64; 2]],
-    report: PassReport,
     /// μp k_n/k_t: the cap on |ξ| per unit overlap.
     cap_per_overlap: f64,
 }
