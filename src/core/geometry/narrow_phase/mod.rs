@@ -191,10 +191,25 @@ where
     /// (1 − λ, q(λ), D(λ), F(λ)).
     #[inline(always)]
     fn value(&self, lambda: T) -> (T, T, T, T) {
+        let (l1, q, d) = self.terms(lambda);
+        (l1, q, d, lambda * l1 * q / d)
+    }
+
+    /// (1 − λ, q(λ), D(λ)).
+    #[inline(always)]
+    fn terms(&self, lambda: T) -> (T, T, T) {
         let l1 = 1.0 - lambda;
         let q = l1 * self.qi + lambda * self.qj;
         let d = l1 * l1 * self.di + lambda * lambda * self.dj + lambda * l1 * self.x;
-        (l1, q, d, lambda * l1 * q / d)
+        (l1, q, d)
+    }
+
+    /// F(λ)'s numerator λ(1−λ)q(λ) and denominator D(λ), as [`PwCoefficients::value`] computes
+    /// them.
+    #[inline(always)]
+    fn numerator_and_determinant(&self, lambda: T) -> (T, T) {
+        let (l1, q, d) = self.terms(lambda);
+        (lambda * l1 * q, d)
     }
 }
 
@@ -205,10 +220,19 @@ where
 /// Perram–Wertheim stopping at that first evaluation), so a caller may write that result
 /// without calling it: the same bits for one evaluation of F instead of the centre-line test
 /// and the solver's set-up. Listed pairs out of contact mostly stay so between evaluations.
+///
+/// The test is made without the division: for D > 0 and a numerator N = λ(1−λ)q (finite or
+/// not), the rounded quotient fl(N/D) ≥ 1 exactly when N ≥ D (if N ≥ D the exact quotient is
+/// ≥ 1 and rounding keeps it so; if N < D, then N ≤ D − ulp(D), the exact quotient is at most
+/// 1 − 2⁻⁵³, which is a double, and rounding stays below 1), so the verdict is
+/// [`perram_wertheim`]'s bit for bit, without waiting for a divider on the way to the branch.
+/// D = det C is positive for the positive definite shape matrices of ellipses; where it is not
+/// (no such pair exists), the answer is no, and the caller solves.
 #[inline(always)]
 pub fn apart_at(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, lambda: f64) -> bool {
     let c = PwCoefficients::of(&PwBody::of(ei), &PwBody::of(ej), rx, ry);
-    c.value(lambda).3 >= 1.0
+    let (numerator, d) = c.numerator_and_determinant(lambda);
+    d > 0.0 && numerator >= d
 }
 
 /// Maximise the Perram–Wertheim function for ellipses i, j with r = r_j − r_i, starting from λ0
