@@ -211,6 +211,9 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
         near += 1;
         let solved = contact_ellipses(&ei, &ej, rx, ry, warm);
         touching += solved.1.is_some() as usize;
+        // The verdict without the division is the one with it, F(λ) ≥ 1.
+        let c = PwCoefficients::of(&PwBody::of(&ei), &PwBody::of(&ej), rx, ry);
+        assert_eq!(apart_at(&ei, &ej, rx, ry, lambda), c.value(lambda).3 >= 1.0);
         if apart_at(&ei, &ej, rx, ry, lambda) {
             proven += 1;
             let expected = PairWarmStart::apart(lambda).to_words().map(f64::to_bits);
@@ -222,6 +225,22 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
     assert!(proven > near * 3 / 4, "{proven} of {near}");
     // And the sample holds pairs that touch one step later, which must not be proven apart.
     assert!(touching > 0, "{touching} of {near} touching");
+}
+
+/// The lemma behind [`apart_at`]'s test without a division: for D > 0, fl(N/D) ≥ 1 exactly when
+/// N ≥ D, checked where it could fail, at N one ulp either side of D, over D across many
+/// binades (and at random N).
+#[test]
+fn a_rounded_quotient_reaches_one_exactly_when_the_numerator_reaches_the_denominator() {
+    use crate::core::rng::Rng;
+    let mut rng = Rng::new(5);
+    for _ in 0..100_000 {
+        let d = rng.range(1.0, 2.0) * 2f64.powi(rng.range(-60.0, 60.0) as i32);
+        let random = d * rng.range(0.5, 1.5);
+        for n in [d, d.next_down(), d.next_up(), random, 0.0, f64::INFINITY] {
+            assert_eq!(n / d >= 1.0, n >= d, "N = {n:e}, D = {d:e}");
+        }
+    }
 }
 
 /// Coincident centres (r = 0, a degenerate start such as two particles placed on one point):
