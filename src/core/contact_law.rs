@@ -268,25 +268,29 @@ impl PairPass<'_> {
     /// Evaluate all pairs into `out`, choosing the shape and the friction law.
     pub fn run(&self, discs: bool, out: &mut StageBuffers) -> PassReport {
         out.resize(self.pairs.len());
-        let frictional = !matches!(self.springs, SpringInput::None);
-        match (discs, frictional) {
-            (true, true) => self.run_as::<Discs, true>(out),
-            (true, false) => self.run_as::<Discs, false>(out),
-            (false, true) => self.run_as::<Ellipses, true>(out),
-            (false, false) => self.run_as::<Ellipses, false>(out),
+        match (discs, &self.springs) {
+            (true, SpringInput::None) => self.run_as::<Discs, NO_SPRINGS>(out),
+            (true, SpringInput::State(_)) => self.run_as::<Discs, STATE_SPRINGS>(out),
+            (true, SpringInput::Predicted { .. }) => self.run_as::<Discs, PREDICTED_SPRINGS>(out),
+            (false, SpringInput::None) => self.run_as::<Ellipses, NO_SPRINGS>(out),
+            (false, SpringInput::State(_)) => self.run_as::<Ellipses, STATE_SPRINGS>(out),
+            (false, SpringInput::Predicted { .. }) => {
+                self.run_as::<Ellipses, PREDICTED_SPRINGS>(out)
+            }
         }
     }
 
-    fn run_as<S: Shape, const FRICTION: bool>(&self, out: &mut StageBuffers) -> PassReport {
+    fn run_as<S: Shape, const SPRINGS: u8>(&self, out: &mut StageBuffers) -> PassReport {
         let cap_per_overlap = self.friction * self.normal_stiffness / self.tangential_stiffness;
+        let springs = SpringView::of(&self.springs);
         parallel::map_reduce4(
             &mut out.force,
             &mut out.contact,
             &mut out.warm,
             &mut out.start,
             |base, force, contact, warm_out, start| {
-                let out = PairOut { force, contact, warm_out, start, cap_per_overlap };
-                self.chunk::<S, FRICTION>(base, out)
+                let out = PairOut { force, contact, warm_out, start, cap_per_overlap, springs };
+                self.chunk::<S, SPRINGS>(base, out)
             },
             PassReport::merge,
         )
@@ -295,24 +299,20 @@ impl PairPass<'_> {
 
     /// One thread's range of pairs, in the AVX2 build of the same code when the processor has
     /// it (the results are identical: see [`lanes`](super::lanes)).
-    fn chunk<S: Shape, const FRICTION: bool>(&self, base: usize, out: PairOut<'_>) -> PassReport {
+    fn chunk<S: Shape, const SPRINGS: u8>(&self, base: usize, out: PairOut<'_>) -> PassReport {
         #[cfg(target_arch = "x86_64")]
         if super::lanes::avx2() {
             // SAFETY: `avx2()` checked that this processor runs AVX2.
             #[allow(unsafe_code)]
-            return unsafe { self.chunk_avx2::<S, FRICTION>(base, out) };
+            return unsafe { self.chunk_avx2::<S, SPRINGS>(base, out) };
         }
-        self.chunk_body::<S, FRICTION, false>(base, out)
+        self.chunk_body::<S, SPRINGS, false>(base, out)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn chunk_avx2<S: Shape, const FRICTION: bool>(
-        &self,
-        base: usize,
-        out: PairOut<'_>,
-    ) -> PassReport {
-        self.chunk_body::<S, FRICTION, true>(base, out)
+    fn chunk_avx2<S: Shape, const SPRINGS: u8>(&self, base: usize, out: PairOut<'_>) -> PassReport {
+        self.chunk_body::<S, SPRINGS, true>(base, out)
     }
 
     /// The pairs of a range in blocks of [`BLOCK`]: each pair is classified in order (far apart,
@@ -320,7 +320,7 @@ impl PairPass<'_> {
     /// it, [`LANES`] at a time through [`Shape::warm_contacts`]. Every pair's result depends on
     /// its own inputs only, so the order changes nothing.
     #[inline(always)]
-    fn chunk_body<S: Shape, const FRICTION: bool, const AVX2: bool>(
+    fn chunk_body<S: Shape, const SPRINGS: u8, const AVX2: bool>(
         &self,
         base: usize,
         mut out: PairOut<'_>,
@@ -373,7 +373,7 @@ impl PairPass<'_> {
                 }
                 let (warm, geometry) = S::contact(bi, bj, rx, ry, warm);
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale };
-                self.finish::<FRICTION>(at, warm, geometry, &mut out, &mut report);
+                self.finish::<SPRINGS>(at, warm, geometry, &mut out, &mut report);
             }
             // The block's warm contacts, LANES at a time; a short last group repeats its
             // first pair in the spare lanes (computed, never used).
@@ -389,11 +389,11 @@ impl PairPass<'_> {
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale: queue_scale[q] };
                 // Each outcome finishes on its own path, so no result is carried between them.
                 if let Some((warm, geometry)) = solved[q / LANES].lane(q % LANES) {
-                    self.finish::<FRICTION>(at, warm, geometry, &mut out, &mut report);
+                    self.finish::<SPRINGS>(at, warm, geometry, &mut out, &mut report);
                 } else {
                     let (warm, geometry) =
                         S::contact(&self.bodies[i], &self.bodies[j], rx, ry, warm_in[off]);
-                    self.finish::<FRICTION>(at, warm, geometry, &mut out, &mut report);
+                    self.finish::<SPRINGS>(at, warm, geometry, &mut out, &mut report);
                 }
             }
             start = end;
@@ -404,7 +404,7 @@ impl PairPass<'_> {
     /// The forces, spring, torques and outputs of pair k (at `off` in the range) from its
     /// narrow-phase result.
     #[inline(always)]
-    fn finish<const FRICTION: bool>(
+    fn finish<const SPRINGS: u8>(
         &self,
         at: PairAt,
         warm: PairWarmStart,
@@ -434,24 +434,19 @@ impl PairPass<'_> {
             cy: g.cy,
             spring: 0.0,
         };
-        if FRICTION {
-            let xi = match &self.springs {
-                SpringInput::None => 0.0,
-                SpringInput::State(xi) => xi[k],
-                SpringInput::Predicted { stage0, velocity, dt } => {
-                    if stage0.warm[k].in_contact() {
-                        let c0 = &stage0.contact[k];
-                        let slip0 = slip_rate(c0, &velocity[i], &velocity[j]);
-                        out.start[off] = [c0.spring, slip0];
-                        c0.spring + dt * slip0
-                    } else {
-                        // New at this stage: stretched since it began, at the first stage's
-                        // velocities.
-                        let (vi, vj) = (&velocity[i], &velocity[j]);
-                        contact_age(c.overlap, approach_rate(&c, vi, vj), *dt)
-                            * slip_rate(&c, vi, vj)
-                    }
-                }
+        if SPRINGS != NO_SPRINGS {
+            let SpringView { state, stage0, velocity, dt } = out.springs;
+            let xi = if SPRINGS == STATE_SPRINGS {
+                state[k]
+            } else if stage0.warm[k].in_contact() {
+                let c0 = &stage0.contact[k];
+                let slip0 = slip_rate(c0, &velocity[i], &velocity[j]);
+                out.start[off] = [c0.spring, slip0];
+                c0.spring + dt * slip0
+            } else {
+                // New at this stage: stretched since it began, at the first stage's velocities.
+                let (vi, vj) = (&velocity[i], &velocity[j]);
+                contact_age(c.overlap, approach_rate(&c, vi, vj), dt) * slip_rate(&c, vi, vj)
             };
             let cap = out.cap_per_overlap * g.overlap;
             c.spring = xi.clamp(-cap, cap);
@@ -487,10 +482,45 @@ struct PairAt {
     scale: f64,
 }
 
+/// The pass's [`SpringInput`] as a compile-time case ([`NO_SPRINGS`], [`STATE_SPRINGS`],
+/// [`PREDICTED_SPRINGS`]) and its data as plain slices ([`SpringView`]), so that the contact
+/// finish does not match the enum at every contact.
+const NO_SPRINGS: u8 = 0;
+/// [`SpringInput::State`].
+const STATE_SPRINGS: u8 = 1;
+/// [`SpringInput::Predicted`].
+const PREDICTED_SPRINGS: u8 = 2;
+
+/// No stage buffers (what a [`SpringView`] holds when its pass starts from the state's springs).
+static NO_STAGE: StageBuffers =
+    StageBuffers { force: Vec::new(), contact: Vec::new(), warm: Vec::new(), start: Vec::new() };
+
+/// The data of a [`SpringInput`], empty where its case has none.
+#[derive(Clone, Copy)]
+struct SpringView<'a> {
+    state: &'a [f64],
+    stage0: &'a StageBuffers,
+    velocity: &'a [Dof],
+    dt: f64,
+}
+
+impl<'a> SpringView<'a> {
+    fn of(springs: &SpringInput<'a>) -> Self {
+        let none = SpringView { state: &[], stage0: &NO_STAGE, velocity: &[], dt: 0.0 };
+        match *springs {
+            SpringInput::None => none,
+            SpringInput::State(state) => SpringView { state, ..none },
+            SpringInput::Predicted { stage0, velocity, dt } => {
+                SpringView { stage0, velocity, dt, ..none }
+            }
+        }
+    }
+}
+
 /// Pairs per block of a pair range (the warm contacts of a block are batched).
 const BLOCK: usize = 64;
 
-/// One thread's outputs of a pair pass, and the constant of the Coulomb cap.
+/// One thread's outputs of a pair pass, the constant of the Coulomb cap and the springs.
 struct PairOut<'o> {
     force: &'o mut [PairForce],
     contact: &'o mut [PairContact],
@@ -498,6 +528,8 @@ struct PairOut<'o> {
     start: &'o mut [[f64; 2]],
     /// μp k_n/k_t: the cap on |ξ| per unit overlap.
     cap_per_overlap: f64,
+    /// The springs the pass starts from.
+    springs: SpringView<'o>,
 }
 
 /// ξ0 and v_t0 of pair k (particles i, j) from the first stage's contact; (0, 0) for a pair not
