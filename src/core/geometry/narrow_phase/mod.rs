@@ -221,18 +221,18 @@ where
 /// without calling it: the same bits for one evaluation of F instead of the centre-line test
 /// and the solver's set-up. Listed pairs out of contact mostly stay so between evaluations.
 ///
-/// The test is made without the division: for D > 0 and a numerator N = λ(1−λ)q (finite or
-/// not), the rounded quotient fl(N/D) ≥ 1 exactly when N ≥ D (if N ≥ D the exact quotient is
-/// ≥ 1 and rounding keeps it so; if N < D, then N ≤ D − ulp(D), the exact quotient is at most
-/// 1 − 2⁻⁵³, which is a double, and rounding stays below 1), so the verdict is
-/// [`perram_wertheim`]'s bit for bit, without waiting for a divider on the way to the branch.
-/// D = det C is positive for the positive definite shape matrices of ellipses; where it is not
-/// (no such pair exists), the answer is no, and the caller solves.
+/// The test is made without the division: for a finite D > 0 and a numerator N = λ(1−λ)q
+/// (finite, infinite or NaN), the rounded quotient fl(N/D) ≥ 1 exactly when N ≥ D (if N ≥ D the
+/// exact quotient is ≥ 1 and rounding keeps it so; if N < D, N is at most D's predecessor, the
+/// exact quotient is at most 1 − 2⁻⁵³, which is a double, and rounding stays below 1), so the
+/// verdict is [`perram_wertheim`]'s bit for bit, without waiting for a divider on the way to the
+/// branch. D = det C is positive and finite for the positive definite shape matrices of
+/// ellipses; where it is not (no such pair exists), the answer is no, and the caller solves.
 #[inline(always)]
 pub fn apart_at(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, lambda: f64) -> bool {
     let c = PwCoefficients::of(&PwBody::of(ei), &PwBody::of(ej), rx, ry);
     let (numerator, d) = c.numerator_and_determinant(lambda);
-    d > 0.0 && numerator >= d
+    d > 0.0 && d < f64::INFINITY && numerator >= d
 }
 
 /// Maximise the Perram–Wertheim function for ellipses i, j with r = r_j − r_i, starting from λ0

@@ -227,18 +227,21 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
     assert!(touching > 0, "{touching} of {near} touching");
 }
 
-/// The lemma behind [`apart_at`]'s test without a division: for D > 0, fl(N/D) ≥ 1 exactly when
-/// N ≥ D, checked where it could fail, at N one ulp either side of D, over D across many
-/// binades (and at random N).
+/// The lemma behind [`apart_at`]'s test without a division: for a finite D > 0, fl(N/D) ≥ 1
+/// exactly when N ≥ D, checked where it could fail, at N one ulp either side of D, over D across
+/// many binades (powers of two among them, where the gap below D is half the gap above), and at
+/// random, zero, infinite and NaN N.
 #[test]
 fn a_rounded_quotient_reaches_one_exactly_when_the_numerator_reaches_the_denominator() {
     use crate::core::rng::Rng;
     let mut rng = Rng::new(5);
     for _ in 0..100_000 {
-        let d = rng.range(1.0, 2.0) * 2f64.powi(rng.range(-60.0, 60.0) as i32);
-        let random = d * rng.range(0.5, 1.5);
-        for n in [d, d.next_down(), d.next_up(), random, 0.0, f64::INFINITY] {
-            assert_eq!(n / d >= 1.0, n >= d, "N = {n:e}, D = {d:e}");
+        let binade = 2f64.powi(rng.range(-60.0, 60.0) as i32);
+        for d in [rng.range(1.0, 2.0) * binade, binade] {
+            let random = d * rng.range(0.5, 1.5);
+            for n in [d, d.next_down(), d.next_up(), random, 0.0, f64::INFINITY, f64::NAN] {
+                assert_eq!(n / d >= 1.0, n >= d, "N = {n:e}, D = {d:e}");
+            }
         }
     }
 }
