@@ -11,6 +11,10 @@ sequential runs cannot arrange. A and B are `arrest` binaries (each runs `arrest
     scripts/bench_pair.py 6 /tmp/arrest-before target/release/arrest -- \
         --particles 1000 --aspect-ratio 3 --friction 0.4 --steps 4000 --repeat 5
     scripts/bench_pair.py 4 lammps target/release/arrest -- --steps 10000 --repeat 5
+    scripts/bench_pair.py --cache-dir /tmp/bench 4 lammps target/release/arrest -- --steps 10000
+
+The two packing caches (.arrest-cache-core0 and -core1) are in the working directory unless
+`--cache-dir` (given before the rounds) names another.
 """
 import argparse
 import json
@@ -23,12 +27,12 @@ from pathlib import Path
 LAMMPS_INPUT = Path(__file__).resolve().parents[2] / "shared/bench/lammps/in.discs2d"
 
 
-def command(what, core, bench_args):
+def command(what, core, bench_args, cache_dir):
     pin = ["taskset", "-c", str(core)]
     if what == "lammps":
         return pin + ["lmp", "-in", str(LAMMPS_INPUT), "-var", "nsteps", "100000", "-log", "none"]
     # Each core its own packing cache, so that two runs never write one file.
-    cache = f".arrest-cache-core{core}"
+    cache = str(Path(cache_dir) / f".arrest-cache-core{core}")
     return pin + [what, "bench", "--threads", "1", "--cache", cache] + bench_args
 
 
@@ -45,6 +49,8 @@ def main():
     p.add_argument("rounds", type=int)
     p.add_argument("a", help="an arrest binary, or 'lammps'")
     p.add_argument("b", help="an arrest binary, or 'lammps'")
+    p.add_argument("--cache-dir", default=".",
+                   help="where the two packing caches .arrest-cache-core0/1 live (default: here)")
     p.add_argument("bench_args", nargs="*", help="options of `arrest bench` (after --)")
     args = p.parse_args()
     if args.rounds < 1:
@@ -53,7 +59,7 @@ def main():
     for r in range(args.rounds):
         core_a, core_b = (0, 1) if r % 2 == 0 else (1, 0)
         procs = [
-            subprocess.Popen(command(w, c, args.bench_args), stdout=subprocess.PIPE,
+            subprocess.Popen(command(w, c, args.bench_args, args.cache_dir), stdout=subprocess.PIPE,
                              stderr=subprocess.DEVNULL, text=True)
             for w, c in ((args.a, core_a), (args.b, core_b))
         ]
