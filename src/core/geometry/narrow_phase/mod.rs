@@ -226,13 +226,17 @@ where
 /// exact quotient is ≥ 1 and rounding keeps it so; if N < D, N is at most D's predecessor, the
 /// exact quotient is at most 1 − 2⁻⁵³, which is a double, and rounding stays below 1), so the
 /// verdict is [`perram_wertheim`]'s bit for bit, without waiting for a divider on the way to the
-/// branch. D = det C is positive and finite for the positive definite shape matrices of
-/// ellipses; where it is not (no such pair exists), the answer is no, and the caller solves.
+/// branch. D = det C is positive for the positive definite shape matrices of ellipses, and
+/// finite: it depends on the shape matrices only, not on r, and their entries are bounded by a²
+/// (NaN if an angle is not finite: then, as where D ≤ 0, which no pair reaches, the answer is
+/// no and the caller solves).
 #[inline(always)]
 pub fn apart_at(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, lambda: f64) -> bool {
     let c = PwCoefficients::of(&PwBody::of(ei), &PwBody::of(ej), rx, ry);
     let (numerator, d) = c.numerator_and_determinant(lambda);
-    d > 0.0 && d < f64::INFINITY && numerator >= d
+    // No test of D < ∞ (which cannot fail, see above): it cost 2 % more instructions per step,
+    // by code layout.
+    d > 0.0 && numerator >= d
 }
 
 /// Maximise the Perram–Wertheim function for ellipses i, j with r = r_j − r_i, starting from λ0
