@@ -708,6 +708,19 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), P
     Ok(())
 }
 
+/// How particles are coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColourMode {
+    /// By orientation θ mod π (cyclic map).
+    #[default]
+    Orientation,
+    /// By number of contacts (discrete palette).
+    Contacts,
+    /// One neutral colour.
+    None,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -777,17 +790,4 @@ mod tests {
         assert!(parse_size("1281x720").is_err());
         assert!(parse_size("big").is_err());
     }
-}
-
-/// How particles are coloured.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ColourMode {
-    /// By orientation θ mod π (cyclic map).
-    #[default]
-    Orientation,
-    /// By number of contacts (discrete palette).
-    Contacts,
-    /// One neutral colour.
-    None,
 }
