@@ -20,12 +20,12 @@
 
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
-use super::geometry::narrow_phase::{
-    ContactGeometry, DiscLanesIn, DiscLanesOut, PairWarmStart, WarmLanesIn, WarmLanesOut, apart_at,
-    contact_discs, contact_ellipses, disc_contacts_x4, warm_normals_x4,
-};
 #[cfg(target_arch = "x86_64")]
-use super::geometry::narrow_phase::{disc_contacts_x4_avx2, warm_normals_x4_avx2};
+use super::geometry::narrow_phase::warm_normals_x4_avx2;
+use super::geometry::narrow_phase::{
+    ContactGeometry, PairWarmStart, WarmLanesIn, WarmLanesOut, apart_at, contact_discs,
+    contact_ellipses, warm_normals_x4,
+};
 use super::guards::PassReport;
 use super::lanes::LANES;
 use super::parallel;
@@ -155,37 +155,13 @@ pub trait Shape {
         warm: PairWarmStart,
     ) -> (PairWarmStart, Option<ContactGeometry>);
 
-    /// [`LANES`] pairs for [`Shape::solve_lanes`].
-    type LanesIn: Copy + Default;
-    /// [`LANES`] results of [`Shape::solve_lanes`].
-    type LanesOut: Copy + Default;
+    /// Whether pairs already in contact are solved [`LANES`] at a time.
+    const BATCH_WARM: bool;
 
-    /// Whether a pair whose bounding circles overlap, with this warm start, is solved in lanes.
-    fn batched(warm: PairWarmStart) -> bool;
-
-    /// Lane `l` of `lanes`: bodies i and j, r = r_j − r_i and the warm start.
-    fn set_lane(
-        lanes: &mut Self::LanesIn,
-        l: usize,
-        bi: &Ellipse,
-        bj: &Ellipse,
-        rx: f64,
-        ry: f64,
-        warm: PairWarmStart,
-    );
-
-    /// Lanes `from..` set to lane 0 (the spare lanes of a short group).
-    fn fill_from_first(lanes: &mut Self::LanesIn, from: usize);
-
-    /// Lane `l`'s r = r_j − r_i.
-    fn centre_offset(lanes: &Self::LanesIn, l: usize) -> (f64, f64);
-
-    /// Groups of [`LANES`] batched pairs (the AVX2 build if `AVX2`).
-    fn solve_lanes<const AVX2: bool>(inputs: &[Self::LanesIn], out: &mut [Self::LanesOut]);
-
-    /// Lane `l`'s result as [`Shape::contact`] returns it, or `None` if that lane must be solved
-    /// with [`Shape::contact`].
-    fn lane(out: &Self::LanesOut, l: usize) -> Option<(PairWarmStart, Option<ContactGeometry>)>;
+    /// Groups of [`LANES`] pairs already in contact (the AVX2 build if `AVX2`); a lane of `out`
+    /// that is not converged must be solved with [`Shape::contact`].
+    #[inline(always)]
+    fn warm_contacts<const AVX2: bool>(_inputs: &[WarmLanesIn], _out: &mut [WarmLanesOut]) {}
 
     /// Whether a pair out of contact at its last evaluation, which left `lambda` ∈ (0, 1), is
     /// proven apart at that λ ([`apart_at`]): then [`Shape::contact`] would return
@@ -196,16 +172,13 @@ pub trait Shape {
     }
 }
 
-/// Discs: δ = r_i + r_j − |r| exactly, no warm start needed; every pair whose circles overlap
-/// is in contact and is solved in lanes.
+/// Discs: δ = r_i + r_j − |r| exactly, no warm start needed.
 pub struct Discs;
-/// Ellipses: Perram–Wertheim detection, common-normal refinement; pairs in contact at their
-/// last evaluation take their first common-normal iteration in lanes.
+/// Ellipses: Perram–Wertheim detection, common-normal refinement.
 pub struct Ellipses;
 
 impl Shape for Discs {
-    type LanesIn = DiscLanesIn;
-    type LanesOut = DiscLanesOut;
+    const BATCH_WARM: bool = false;
 
     #[inline(always)]
     fn contact(
@@ -216,63 +189,12 @@ impl Shape for Discs {
         _warm: PairWarmStart,
     ) -> (PairWarmStart, Option<ContactGeometry>) {
         let g = contact_discs(bi.a, bj.a, rx, ry);
-        (if g.is_some() { DISC_CONTACT } else { PairWarmStart::COLD }, g)
-    }
-
-    #[inline(always)]
-    fn batched(_warm: PairWarmStart) -> bool {
-        true
-    }
-
-    #[inline(always)]
-    fn set_lane(
-        lanes: &mut DiscLanesIn,
-        l: usize,
-        bi: &Ellipse,
-        bj: &Ellipse,
-        rx: f64,
-        ry: f64,
-        _warm: PairWarmStart,
-    ) {
-        lanes.set(l, bi.a, bj.a, rx, ry);
-    }
-
-    #[inline(always)]
-    fn fill_from_first(lanes: &mut DiscLanesIn, from: usize) {
-        lanes.fill_from_first(from);
-    }
-
-    #[inline(always)]
-    fn centre_offset(lanes: &DiscLanesIn, l: usize) -> (f64, f64) {
-        lanes.centre_offset(l)
-    }
-
-    #[inline(always)]
-    fn solve_lanes<const AVX2: bool>(inputs: &[DiscLanesIn], out: &mut [DiscLanesOut]) {
-        #[cfg(target_arch = "x86_64")]
-        if AVX2 {
-            // SAFETY: AVX2 is set only on the path that checked `lanes::avx2()`.
-            #[allow(unsafe_code)]
-            unsafe {
-                disc_contacts_x4_avx2(inputs, out)
-            };
-            return;
-        }
-        disc_contacts_x4(inputs, out);
-    }
-
-    #[inline(always)]
-    fn lane(out: &DiscLanesOut, l: usize) -> Option<(PairWarmStart, Option<ContactGeometry>)> {
-        out.lane(l).map(|g| (DISC_CONTACT, Some(g)))
+        (if g.is_some() { PairWarmStart::contact(0.0, 0.0) } else { PairWarmStart::COLD }, g)
     }
 }
 
-/// The warm start of a disc pair in contact (discs need none; the flag is what matters).
-const DISC_CONTACT: PairWarmStart = PairWarmStart::contact(0.0, 0.0);
-
 impl Shape for Ellipses {
-    type LanesIn = WarmLanesIn;
-    type LanesOut = WarmLanesOut;
+    const BATCH_WARM: bool = true;
 
     #[inline(always)]
     fn apart_at_last(bi: &Ellipse, bj: &Ellipse, rx: f64, ry: f64, lambda: f64) -> bool {
@@ -280,35 +202,7 @@ impl Shape for Ellipses {
     }
 
     #[inline(always)]
-    fn batched(warm: PairWarmStart) -> bool {
-        warm.in_contact()
-    }
-
-    #[inline(always)]
-    fn set_lane(
-        lanes: &mut WarmLanesIn,
-        l: usize,
-        bi: &Ellipse,
-        bj: &Ellipse,
-        rx: f64,
-        ry: f64,
-        warm: PairWarmStart,
-    ) {
-        lanes.set(l, bi, bj, rx, ry, warm.normal());
-    }
-
-    #[inline(always)]
-    fn fill_from_first(lanes: &mut WarmLanesIn, from: usize) {
-        lanes.fill_from_first(from);
-    }
-
-    #[inline(always)]
-    fn centre_offset(lanes: &WarmLanesIn, l: usize) -> (f64, f64) {
-        lanes.centre_offset(l)
-    }
-
-    #[inline(always)]
-    fn solve_lanes<const AVX2: bool>(inputs: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
+    fn warm_contacts<const AVX2: bool>(inputs: &[WarmLanesIn], out: &mut [WarmLanesOut]) {
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: AVX2 is set only on the path that checked `lanes::avx2()`.
@@ -319,11 +213,6 @@ impl Shape for Ellipses {
             return;
         }
         warm_normals_x4(inputs, out);
-    }
-
-    #[inline(always)]
-    fn lane(out: &WarmLanesOut, l: usize) -> Option<(PairWarmStart, Option<ContactGeometry>)> {
-        out.lane(l)
     }
 
     #[inline(always)]
@@ -427,10 +316,9 @@ impl PairPass<'_> {
     }
 
     /// The pairs of a range in blocks of [`BLOCK`]: each pair is classified in order (far apart,
-    /// batched — a warm ellipse contact or any disc pair whose circles overlap — or the rest);
-    /// the rest are solved at once, the block's batch after it, [`LANES`] at a time through
-    /// [`Shape::solve_lanes`]. Every pair's result depends on its own inputs only, so the order
-    /// changes nothing.
+    /// warm contact, or the rest); the rest are solved at once, the block's warm contacts after
+    /// it, [`LANES`] at a time through [`Shape::warm_contacts`]. Every pair's result depends on
+    /// its own inputs only, so the order changes nothing.
     #[inline(always)]
     fn chunk_body<S: Shape, const SPRINGS: u8, const AVX2: bool>(
         &self,
@@ -442,8 +330,8 @@ impl PairPass<'_> {
         let mut report = PassReport::default();
         let mut queue = [0_u32; BLOCK];
         let mut queue_scale = [0.0_f64; BLOCK];
-        let mut inputs = [S::LanesIn::default(); BLOCK / LANES];
-        let mut solved = [S::LanesOut::default(); BLOCK / LANES];
+        let mut inputs = [WarmLanesIn::default(); BLOCK / LANES];
+        let mut solved = [WarmLanesOut::default(); BLOCK / LANES];
         let len = out.force.len();
         // This range's part of the pair list, indexed by the offset in the range.
         let (pi, pj) = (&self.pairs.i[base..base + len], &self.pairs.j[base..base + len]);
@@ -467,9 +355,9 @@ impl PairPass<'_> {
                     continue;
                 }
                 let scale = bi.b + bj.b;
-                if S::batched(warm) {
-                    // Its lane of the block's batch, filled while the bodies are at hand.
-                    S::set_lane(&mut inputs[queued / LANES], queued % LANES, bi, bj, rx, ry, warm);
+                if S::BATCH_WARM && warm.in_contact() {
+                    // Its lane of the block's warm contacts, filled while the bodies are at hand.
+                    inputs[queued / LANES].set(queued % LANES, bi, bj, rx, ry, warm.normal());
                     queue[queued] = off as u32;
                     queue_scale[queued] = scale;
                     queued += 1;
@@ -487,20 +375,20 @@ impl PairPass<'_> {
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale };
                 self.finish::<SPRINGS>(at, warm, geometry, &mut out, &mut report);
             }
-            // The block's batch, LANES at a time; a short last group repeats its first pair in
-            // the spare lanes (computed, never used).
+            // The block's warm contacts, LANES at a time; a short last group repeats its
+            // first pair in the spare lanes (computed, never used).
             let groups = queued.div_ceil(LANES);
             if queued % LANES != 0 {
-                S::fill_from_first(&mut inputs[groups - 1], queued % LANES);
+                inputs[groups - 1].fill_from_first(queued % LANES);
             }
-            S::solve_lanes::<AVX2>(&inputs[..groups], &mut solved[..groups]);
+            S::warm_contacts::<AVX2>(&inputs[..groups], &mut solved[..groups]);
             for q in 0..queued {
                 let off = queue[q] as usize;
-                let (rx, ry) = S::centre_offset(&inputs[q / LANES], q % LANES);
+                let (rx, ry) = inputs[q / LANES].centre_offset(q % LANES);
                 let (i, j) = (pi[off] as usize, pj[off] as usize);
                 let at = PairAt { k: base + off, off, i, j, rx, ry, scale: queue_scale[q] };
                 // Each outcome finishes on its own path, so no result is carried between them.
-                if let Some((warm, geometry)) = S::lane(&solved[q / LANES], q % LANES) {
+                if let Some((warm, geometry)) = solved[q / LANES].lane(q % LANES) {
                     self.finish::<SPRINGS>(at, warm, geometry, &mut out, &mut report);
                 } else {
                     let (warm, geometry) =
@@ -629,7 +517,7 @@ impl<'a> SpringView<'a> {
     }
 }
 
-/// Pairs per block of a pair range (a block's batched pairs are solved together).
+/// Pairs per block of a pair range (the warm contacts of a block are batched).
 const BLOCK: usize = 64;
 
 /// One thread's outputs of a pair pass, the constant of the Coulomb cap and the springs.

@@ -62,7 +62,7 @@ impl PairWarmStart {
 
     /// In contact with unit normal u (from i toward j).
     #[inline]
-    pub const fn contact(ux: f64, uy: f64) -> Self {
+    pub fn contact(ux: f64, uy: f64) -> Self {
         PairWarmStart { a: ux, b: uy }
     }
 
@@ -846,149 +846,21 @@ pub fn grown_apart_on_centre_line(
 #[inline]
 pub fn contact_discs(radius_i: f64, radius_j: f64, rx: f64, ry: f64) -> Option<ContactGeometry> {
     let reach = radius_i + radius_j;
-    if rx * rx + ry * ry >= reach * reach {
+    let r2 = rx * rx + ry * ry;
+    if r2 >= reach * reach {
         return None;
     }
-    let g = disc_geometry(radius_i, radius_j, rx, ry);
-    Some(if g.distance > 0.0 {
-        g.contact()
+    let d = r2.sqrt();
+    let (ux, uy) = if d > 0.0 {
+        let inv = 1.0 / d;
+        (rx * inv, ry * inv)
     } else {
-        // Coincident centres: any normal is as good; n = −ŷ.
-        let lever = radius_i - g.overlap * 0.5;
-        ContactGeometry { overlap: g.overlap, nx: -0.0, ny: -1.0, cx: 0.0 * lever, cy: lever }
-    })
-}
-
-/// Two discs' contact quantities (one pair in f64, four in [`F4`]): with d = |r| > 0 the unit
-/// vector u = r/d from i toward j, δn = R_i + R_j − d, and the contact point relative to r_i at
-/// the midpoint of the support points r_i + R_i u and r_j − R_j u, i.e. (R_i − δn/2) u.
-/// Meaningless where d = 0 (the caller takes another normal there).
-#[inline(always)]
-fn disc_geometry<T: Lane>(radius_i: T, radius_j: T, rx: T, ry: T) -> DiscGeometry<T>
-where
-    f64: Div<T, Output = T>,
-{
-    let reach = radius_i + radius_j;
-    let distance = (rx * rx + ry * ry).sqrt();
-    let inv = 1.0 / distance;
-    let (ux, uy) = (rx * inv, ry * inv);
-    let overlap = reach - distance;
-    let lever = radius_i - overlap * 0.5;
-    DiscGeometry { distance, overlap, ux, uy, cx: ux * lever, cy: uy * lever }
-}
-
-/// [`disc_geometry`]'s results.
-#[derive(Clone, Copy, Debug, Default)]
-struct DiscGeometry<T> {
-    distance: T,
-    overlap: T,
-    ux: T,
-    uy: T,
-    cx: T,
-    cy: T,
-}
-
-impl DiscGeometry<f64> {
-    /// As [`ContactGeometry`] (n = −u).
-    #[inline(always)]
-    fn contact(&self) -> ContactGeometry {
-        ContactGeometry {
-            overlap: self.overlap,
-            nx: -self.ux,
-            ny: -self.uy,
-            cx: self.cx,
-            cy: self.cy,
-        }
-    }
-}
-
-/// The inputs of [`disc_contacts_x4`]: [`LANES`] disc pairs whose circles overlap.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct DiscLanesIn {
-    radius_i: F4,
-    radius_j: F4,
-    rx: F4,
-    ry: F4,
-}
-
-impl DiscLanesIn {
-    /// Lane `l`: radii R_i, R_j and r = r_j − r_i.
-    #[inline(always)]
-    pub fn set(&mut self, l: usize, radius_i: f64, radius_j: f64, rx: f64, ry: f64) {
-        (self.radius_i.0[l], self.radius_j.0[l]) = (radius_i, radius_j);
-        (self.rx.0[l], self.ry.0[l]) = (rx, ry);
-    }
-
-    /// Lanes `from..` set to lane 0 (the spare lanes of a short group).
-    #[inline(always)]
-    pub fn fill_from_first(&mut self, from: usize) {
-        for v in [&mut self.radius_i, &mut self.radius_j, &mut self.rx, &mut self.ry] {
-            for l in from..LANES {
-                v.0[l] = v.0[0];
-            }
-        }
-    }
-
-    /// Lane `l`'s r = r_j − r_i.
-    #[inline(always)]
-    pub fn centre_offset(&self, l: usize) -> (f64, f64) {
-        (self.rx.0[l], self.ry.0[l])
-    }
-}
-
-/// The results of [`disc_contacts_x4`]: [`disc_geometry`] of four pairs.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct DiscLanesOut {
-    geometry: DiscGeometry<F4>,
-    /// d > 0, lane by lane.
-    apart_centres: [bool; LANES],
-}
-
-impl DiscLanesOut {
-    /// Lane `l` as [`contact_discs`] returns it, or `None` for coincident centres (the caller
-    /// then runs [`contact_discs`]).
-    #[inline(always)]
-    pub fn lane(&self, l: usize) -> Option<ContactGeometry> {
-        let g = &self.geometry;
-        self.apart_centres[l].then(|| ContactGeometry {
-            overlap: g.overlap.0[l],
-            nx: -g.ux.0[l],
-            ny: -g.uy.0[l],
-            cx: g.cx.0[l],
-            cy: g.cy.0[l],
-        })
-    }
-}
-
-/// [`LANES`] disc pairs at a time: [`disc_geometry`] in lanes, so that the square roots and
-/// divisions of a block's contacts overlap instead of each waiting at the end of its pair's chain
-/// of loads and tests; a lane's result is the scalar one bit for bit. Not inlined, for the
-/// reasons given at [`warm_normals_x4`].
-#[inline(never)]
-pub fn disc_contacts_x4(inp: &[DiscLanesIn], out: &mut [DiscLanesOut]) {
-    for (i, o) in inp.iter().zip(out.iter_mut()) {
-        disc_lanes(i, o);
-    }
-}
-
-/// [`disc_contacts_x4`] compiled for AVX2 (four lanes per instruction): the same results.
-///
-/// # Safety
-/// The processor must run AVX2 ([`crate::core::lanes::avx2`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-pub fn disc_contacts_x4_avx2(inp: &[DiscLanesIn], out: &mut [DiscLanesOut]) {
-    for (i, o) in inp.iter().zip(out.iter_mut()) {
-        disc_lanes(i, o);
-    }
-}
-
-/// One group of [`disc_contacts_x4`].
-#[inline(always)]
-fn disc_lanes(i: &DiscLanesIn, o: &mut DiscLanesOut) {
-    o.geometry = disc_geometry(i.radius_i, i.radius_j, i.rx, i.ry);
-    o.apart_centres = o.geometry.distance.gt(F4::splat(0.0));
+        (0.0, 1.0)
+    };
+    let overlap = reach - d;
+    // Midpoint of the support points r_i + R_i u and r_j − R_j u.
+    let lever = radius_i - 0.5 * overlap;
+    Some(ContactGeometry { overlap, nx: -ux, ny: -uy, cx: ux * lever, cy: uy * lever })
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! Unit tests of the narrow phase: the disc limit, the common normal against a brute-force
 //! minimum translation distance, separated pairs, and the batched warm kernel against the
-//! scalar path bit for bit, and the disc lanes against the closed form.
+//! scalar path bit for bit.
 
 use super::*;
 use std::f64::consts::PI;
@@ -269,61 +269,4 @@ fn coincident_centres_overlap_by_the_smallest_sum_of_supports() {
     let g = g.expect("coincident ellipses overlap");
     let mtd = brute_force_mtd(&ei, &ej, 0.0, 0.0);
     assert!((g.overlap - mtd).abs() < 1e-9, "overlap {} against {mtd}", g.overlap);
-}
-
-#[test]
-fn disc_contacts_in_lanes_match_the_closed_form_bit_for_bit() {
-    use crate::core::rng::Rng;
-    let mut rng = Rng::new(5);
-    let (mut inputs, mut cases) = (Vec::new(), Vec::new());
-    let mut lanes = DiscLanesIn::default();
-    // Overlapping pairs, one with coincident centres (its lane answers None), in an odd number
-    // of groups.
-    while cases.len() < LANES * 31 {
-        let (ri, rj) = (rng.range(0.4, 0.6), rng.range(0.4, 0.6));
-        let dist = if cases.len() == 7 { 0.0 } else { rng.range(0.0, 1.0) * (ri + rj) };
-        let dir = rng.range(-3.0, 3.0);
-        let (rx, ry) = (dist * dir.cos(), dist * dir.sin());
-        let l = cases.len() % LANES;
-        lanes.set(l, ri, rj, rx, ry);
-        cases.push((ri, rj, rx, ry));
-        if l == LANES - 1 {
-            inputs.push(lanes);
-        }
-    }
-    let mut out = vec![DiscLanesOut::default(); inputs.len()];
-    disc_contacts_x4(&inputs, &mut out);
-    let mut builds = vec![out.clone()];
-    #[cfg(target_arch = "x86_64")]
-    if crate::core::lanes::avx2() {
-        let mut avx = vec![DiscLanesOut::default(); inputs.len()];
-        // SAFETY: avx2() checked that this processor runs AVX2.
-        #[allow(unsafe_code)]
-        unsafe {
-            disc_contacts_x4_avx2(&inputs, &mut avx)
-        };
-        builds.push(avx);
-    }
-    let bits = |g: ContactGeometry| [g.overlap, g.nx, g.ny, g.cx, g.cy].map(f64::to_bits);
-    for (q, &(ri, rj, rx, ry)) in cases.iter().enumerate() {
-        // The closed form, written out: d = |r|, u = r/d, δ = R_i + R_j − d, n = −u, and the
-        // contact point (R_i − δ/2) u; for d = 0 the normal −ŷ.
-        let d = (rx * rx + ry * ry).sqrt();
-        let (ux, uy) = if d > 0.0 { (rx * (1.0 / d), ry * (1.0 / d)) } else { (0.0, 1.0) };
-        let overlap = ri + rj - d;
-        let lever = ri - 0.5 * overlap;
-        let expected =
-            ContactGeometry { overlap, nx: -ux, ny: -uy, cx: ux * lever, cy: uy * lever };
-        let scalar = contact_discs(ri, rj, rx, ry).expect("overlapping");
-        assert_eq!(bits(scalar), bits(expected), "pair {q}");
-        for build in &builds {
-            match build[q / LANES].lane(q % LANES) {
-                Some(g) => assert_eq!(bits(g), bits(scalar), "pair {q}"),
-                None => assert_eq!(d, 0.0, "pair {q}: only coincident centres leave the lanes"),
-            }
-        }
-    }
-    assert!(builds[0][7 / LANES].lane(7 % LANES).is_none());
-    // Apart: no contact.
-    assert!(contact_discs(0.5, 0.5, 1.0, 0.0).is_none());
 }
