@@ -57,6 +57,10 @@ pub struct BenchArgs {
     /// on the same core): each case then reports `reference_ratio` = its median / this.
     #[arg(long, value_name = "X")]
     pub reference_msteps: Option<f64>,
+    /// Alternate the two code paths of an A/B build (feature `ab`, `core::ab`) over the
+    /// repetitions (A B B A …) and report their summed times (`ab`: t_A, t_B and t_A/t_B).
+    #[arg(long)]
+    pub ab: bool,
     /// Where prepared packings are cached.
     #[arg(long, default_value = ".arrest-cache")]
     pub cache: PathBuf,
@@ -202,13 +206,24 @@ fn run_case(
     with_threads(Some(threads), || -> Result<serde_json::Value> {
         system.run(WARM_UP_STEPS)?;
         let mut runs = Vec::with_capacity(repeat);
-        for _ in 0..repeat {
+        // Summed times of the A and B paths (`--ab`: repetitions alternate them).
+        let mut ab_secs = [0.0_f64; 2];
+        for r in 0..repeat {
+            // A B B A: a slow drift of the host's speed falls on both alike.
+            let variant = if args.ab { [0, 1, 1, 0][r % 4] } else { 0 };
+            #[cfg(feature = "ab")]
+            crate::core::ab::set_variant(variant as u8);
             system.reset_counters();
             let start = Instant::now();
             system.run(steps)?;
-            runs.push((start.elapsed().as_secs_f64(), *system.counters(), system.pair_count()));
+            let secs = start.elapsed().as_secs_f64();
+            ab_secs[variant] += secs;
+            runs.push((secs, *system.counters(), system.pair_count()));
         }
         runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let ab = args.ab.then(|| {
+            json!({ "a_secs": ab_secs[0], "b_secs": ab_secs[1], "a_over_b": ab_secs[0] / ab_secs[1] })
+        });
         let (wall, c, pairs) = runs[runs.len() / 2];
         let rate = |w: f64| n as f64 * steps as f64 / w;
         let stages = system.params().integrator.stages() as f64;
@@ -233,6 +248,7 @@ fn run_case(
             "wall_particles": system.n_total() - n,
             "integrator": "heun",
             "skin": skin,
+            "ab": ab,
             "profile": {
                 "pair_secs": c.pair_secs,
                 "particle_secs": c.particle_secs,
@@ -260,6 +276,17 @@ pub fn run(args: BenchArgs) -> Result<()> {
         && !(x > 0.0 && x.is_finite())
     {
         return Err(UsageError(format!("--reference-msteps {x}: must be > 0")).into());
+    }
+    if args.ab && !cfg!(feature = "ab") {
+        return Err(UsageError(
+            "--ab: this build has one code path; build with `--features ab` for an A/B".into(),
+        )
+        .into());
+    }
+    if args.ab && args.repeat < 2 {
+        return Err(
+            UsageError("--ab needs --repeat of at least 2 (A and B alternate)".into()).into()
+        );
     }
     for &n in &args.particles {
         if n < 1 {

@@ -23,7 +23,10 @@
 //! - [`preparation`]: random and pre-sheared packings.
 //! - [`parallel`]: deterministic chunked parallelism.
 //! - [`lanes`]: four-lane f64 arithmetic for the batched contact kernel.
+//! - `ab` (feature `ab`, benchmarks only): the variant an in-process A/B experiment runs.
 
+#[cfg(feature = "ab")]
+pub mod ab;
 pub mod contact_law;
 pub mod drag;
 pub mod drive;

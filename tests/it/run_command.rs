@@ -298,6 +298,18 @@ fn bad_presets_are_rejected_with_exit_code_2_and_no_output() {
     assert_eq!(out.status.code(), Some(2));
     let out = arrest().args(["run", "quick", "--threads", "0", "--quiet"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
+    // `bench --ab` needs an A/B build (feature `ab`) and at least two repetitions.
+    let cache = dir.join("bench-cache");
+    let out = arrest()
+        .args(["bench", "--ab", "--repeat", "1", "--steps", "1", "--cache"])
+        .arg(&cache)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let needle = if cfg!(feature = "ab") { "--repeat" } else { "--features ab" };
+    assert!(stderr.contains(needle), "{stderr}");
+    assert!(!cache.exists(), "a refused bench prepared a packing");
     std::fs::remove_dir_all(&dir).ok();
 }
 
