@@ -256,6 +256,16 @@ pub fn approach_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
     dx * c.nx + dy * c.ny
 }
 
+/// The spring ξ capped by Coulomb, clamped to [−cap, cap] (cap = μp k_n δn/k_t): `f64::clamp`'s
+/// operations without its check of the bounds, which panics on a NaN cap — the overlap of a
+/// step that has already gone non-finite at its first stage, whose second stage must run on to
+/// the particles' test of their velocities and the step's clean refusal.
+#[inline(always)]
+pub fn coulomb_cap(xi: f64, cap: f64) -> f64 {
+    let xi = if xi < -cap { -cap } else { xi };
+    if xi > cap { cap } else { xi }
+}
+
 /// Age τ of a contact first seen at the end of a step of length δt: δn/δ̇n, at most δt. A pair
 /// whose overlap is not growing at the end of the step touched at an unknown moment; the middle
 /// of the step is the unbiased guess.
@@ -449,7 +459,7 @@ impl PairPass<'_> {
                 contact_age(c.overlap, approach_rate(&c, vi, vj), dt) * slip_rate(&c, vi, vj)
             };
             let cap = out.cap_per_overlap * g.overlap;
-            c.spring = xi.clamp(-cap, cap);
+            c.spring = coulomb_cap(xi, cap);
             let ft = kt * c.spring;
             fx -= ft * g.ny;
             fy += ft * g.nx;
@@ -463,9 +473,12 @@ impl PairPass<'_> {
         if g.overlap > report.max_overlap_ratio * scale {
             report.max_overlap_ratio = g.overlap / scale;
         }
-        if !(fx.is_finite() && fy.is_finite() && torque_i.is_finite() && torque_j.is_finite()) {
-            report.nonfinite = true;
-        }
+        // No finiteness test here: a non-finite force or torque makes the gathered sum of every
+        // mobile particle it acts on non-finite (±∞ and NaN survive addition), hence its
+        // velocity, which the particle pass tests; on a top-wall particle F_y reaches the
+        // wall's velocity, which the step tests. What escapes both moves nothing (a wall
+        // particle's x-force and torque). The test cost 4–6 % of the step (`bench --ab`,
+        // docs/BENCHMARKS.md).
     }
 }
 

@@ -23,7 +23,7 @@ pub struct PassReport {
     pub max_overlap_ratio: f64,
     /// Largest squared displacement since the last rebuild.
     pub max_displacement2: f64,
-    /// Whether a non-finite force or velocity appeared.
+    /// Whether a non-finite velocity appeared (where every non-finite contact force shows).
     pub nonfinite: bool,
 }
 
@@ -92,7 +92,8 @@ pub enum StepFailureKind {
     /// The top wall's position became non-finite.
     #[error("top wall: non-finite position")]
     NonFiniteWall,
-    /// A pair force became non-finite (seen on no particle's sum).
+    /// A non-finite value was reported that no particle's position, force or velocity and not
+    /// the top wall holds (the pair pass itself does not test its forces: they reach those).
     #[error("non-finite contact force")]
     NonFiniteContact,
     /// A contact overlapped beyond the guard's limit.

@@ -357,3 +357,40 @@ fn measured_blow_up_beyond_the_estimated_limit() {
         assert!(first_failure.is_none_or(|(f, _)| f > 1.0), "the estimate is not conservative");
     }
 }
+
+#[test]
+fn a_contact_force_that_overflows_is_caught_and_the_step_undone() {
+    // Two particles on one centre at k_n/P = 10³⁰⁸: k_n δn overflows to ∞ (δn ≈ 2 for these
+    // sizes), so the pair's force is non-finite. The pair pass does not test its forces; the
+    // particles' velocities carry the ∞ or NaN and the step is refused and undone. Four
+    // particles, so that the particle pass runs its lanes; discs and ellipses, with and
+    // without friction.
+    for (alpha, a) in [(1.0, 1.0), (3.0, 3.0)] {
+        for friction in [0.0, 0.4] {
+            let label = format!("α = {alpha}, μp = {friction}");
+            let particles = [
+                ellipse(10.0, 10.0, 0.0, a, alpha),
+                ellipse(10.0, 10.0, FRAC_PI_2, a, alpha),
+                ellipse(20.0, 10.0, 0.0, 1.0, alpha),
+                ellipse(25.0, 10.0, 0.0, 1.0, alpha),
+            ];
+            let mut s =
+                free_system(params(alpha, 1e308, friction, 0.1), 30.0, &particles, Drive::None);
+            let before = format!("{:?}", s.to_state());
+            match s.step() {
+                Err(CoreError::Step(f)) => assert!(
+                    matches!(
+                        f.kind,
+                        StepFailureKind::NonFinitePosition { particle: 0 | 1 }
+                            | StepFailureKind::NonFiniteForce { particle: 0 | 1 }
+                            | StepFailureKind::NonFiniteVelocity { particle: 0 | 1 }
+                    ),
+                    "{label}: {f}"
+                ),
+                other => panic!("{label}: expected a non-finite step, got {other:?}"),
+            }
+            assert_eq!(before, format!("{:?}", s.to_state()), "{label}: the step was not undone");
+            assert_eq!(s.steps(), 0, "{label}");
+        }
+    }
+}
