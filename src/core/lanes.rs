@@ -83,6 +83,17 @@ impl F4 {
     pub fn gt(self, other: F4) -> [bool; LANES] {
         other.lt(self)
     }
+
+    /// Lanewise `self < other` as a bit mask, bit l for lane l (one packed compare and a mask
+    /// extraction, where an array of four flags costs four extractions and their tests).
+    #[inline(always)]
+    pub fn lt_mask(self, other: F4) -> u8 {
+        let (a, b) = (self.0, other.0);
+        (a[0] < b[0]) as u8
+            | ((a[1] < b[1]) as u8) << 1
+            | ((a[2] < b[2]) as u8) << 2
+            | ((a[3] < b[3]) as u8) << 3
+    }
 }
 
 /// Two groups of four lanes side by side: the warm-contact kernel runs two groups in one
@@ -233,6 +244,9 @@ mod tests {
             assert_eq!(r.0[l].to_bits(), ((x * y + x) / y - x.abs().sqrt()).to_bits());
         }
         assert_eq!(a.lt(b), [false, true, false, true]);
+        assert_eq!(a.lt_mask(b), 0b1010);
+        assert_eq!(b.lt_mask(a), 0b0101);
+        assert_eq!(a.lt_mask(F4::splat(f64::NAN)), 0, "NaN compares false");
         assert_eq!((-a).0[1], 2.0);
         // Finite values (huge, tiny, signed zeros) pass; one ±∞ or NaN anywhere fails.
         let finite = [F4([1e308, -1e308, 5e-324, -0.0]), F4([0.0, 1.0, -2.0, 3.0])];

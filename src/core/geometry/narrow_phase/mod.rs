@@ -592,7 +592,8 @@ pub struct WarmLanesOut {
     uy: F4,
     cx: F4,
     cy: F4,
-    converged: [bool; LANES],
+    /// Bit l: lane l converged.
+    converged: u8,
 }
 
 impl WarmLanesOut {
@@ -600,7 +601,7 @@ impl WarmLanesOut {
     /// iteration did not converge (the caller then runs [`contact_ellipses`]).
     #[inline(always)]
     pub fn lane(&self, l: usize) -> Option<(PairWarmStart, Option<ContactGeometry>)> {
-        if !self.converged[l] {
+        if self.converged >> l & 1 == 0 {
             return None;
         }
         let (ux, uy) = (self.ux.0[l], self.uy.0[l]);
@@ -696,13 +697,13 @@ fn warm_normals_two(
 }
 
 /// Which lanes took a Newton step (f'' > 0 and a step within NORMAL_MAX_STEP) below the
-/// tolerance: common_normal's convergence test, lane by lane.
+/// tolerance: common_normal's convergence test, lane by lane, as a bit mask (bit l, lane l).
 #[inline(always)]
-fn converged_lanes(d1: F4, d2: F4, step: F4) -> [bool; LANES] {
-    let positive = d2.gt(F4::splat(0.0));
-    let small = d1.abs().lt(NORMAL_MAX_STEP * d2);
-    let tiny = step.abs().lt(F4::splat(NORMAL_ANGLE_TOLERANCE));
-    std::array::from_fn(|l| positive[l] && small[l] && tiny[l])
+fn converged_lanes(d1: F4, d2: F4, step: F4) -> u8 {
+    let positive = F4::splat(0.0).lt_mask(d2);
+    let small = d1.abs().lt_mask(NORMAL_MAX_STEP * d2);
+    let tiny = step.abs().lt_mask(F4::splat(NORMAL_ANGLE_TOLERANCE));
+    positive & small & tiny
 }
 
 #[inline(always)]
