@@ -13,6 +13,11 @@ sequential runs cannot arrange. A and B are `arrest` binaries (each runs `arrest
     scripts/bench_pair.py 4 lammps target/release/arrest -- --steps 10000 --repeat 5
     scripts/bench_pair.py --cache-dir /tmp/bench 4 lammps target/release/arrest -- --steps 10000
 
+On a host whose cores change speed within seconds (session 29: one binary's rounds scattered
+0.50–1.71) these rounds cannot resolve a few per cent; time a change to the core in one process
+with `arrest bench --ab` (feature `ab`, docs/BENCHMARKS.md "Issue 13, thirteenth step") and
+keep this script for ratios to LAMMPS, which runs as another process anyway.
+
 The two packing caches (.arrest-cache-core0 and -core1) are in the working directory unless
 `--cache-dir` (given before the rounds) names another.
 """
