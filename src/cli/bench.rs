@@ -58,7 +58,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "X")]
     pub reference_msteps: Option<f64>,
     /// Alternate the two code paths of an A/B build (feature `ab`, `core::ab`) over the
-    /// repetitions (A B B A …) and report their summed times (`ab`: t_A, t_B and t_A/t_B).
+    /// repetitions (A B B A …) and report their summed times and counts (`ab`) and the ratio
+    /// of their mean times per repetition, `a_over_b`.
     #[arg(long)]
     pub ab: bool,
     /// Where prepared packings are cached.
@@ -206,8 +207,10 @@ fn run_case(
     with_threads(Some(threads), || -> Result<serde_json::Value> {
         system.run(WARM_UP_STEPS)?;
         let mut runs = Vec::with_capacity(repeat);
-        // Summed times of the A and B paths (`--ab`: repetitions alternate them).
+        // Summed times and repetitions of the A and B paths (`--ab`: repetitions alternate
+        // them; an odd count gives one path a repetition more, hence the means).
         let mut ab_secs = [0.0_f64; 2];
+        let mut ab_runs = [0_u32; 2];
         for r in 0..repeat {
             // A B B A: a slow drift of the host's speed falls on both alike.
             let variant = if args.ab { [0, 1, 1, 0][r % 4] } else { 0 };
@@ -218,11 +221,19 @@ fn run_case(
             system.run(steps)?;
             let secs = start.elapsed().as_secs_f64();
             ab_secs[variant] += secs;
+            ab_runs[variant] += 1;
             runs.push((secs, *system.counters(), system.pair_count()));
         }
         runs.sort_by(|a, b| a.0.total_cmp(&b.0));
         let ab = args.ab.then(|| {
-            json!({ "a_secs": ab_secs[0], "b_secs": ab_secs[1], "a_over_b": ab_secs[0] / ab_secs[1] })
+            let mean = |v: usize| ab_secs[v] / f64::from(ab_runs[v].max(1));
+            json!({
+                "a_secs": ab_secs[0],
+                "b_secs": ab_secs[1],
+                "a_runs": ab_runs[0],
+                "b_runs": ab_runs[1],
+                "a_over_b": mean(0) / mean(1),
+            })
         });
         let (wall, c, pairs) = runs[runs.len() / 2];
         let rate = |w: f64| n as f64 * steps as f64 / w;

@@ -477,8 +477,8 @@ impl PairPass<'_> {
         // mobile particle it acts on non-finite (±∞ and NaN survive addition), hence its
         // velocity, which the particle pass tests; on a top-wall particle F_y reaches the
         // wall's velocity, which the step tests. What escapes both moves nothing (a wall
-        // particle's x-force and torque). The test cost 4–6 % of the step (`bench --ab`,
-        // docs/BENCHMARKS.md).
+        // particle's x-force and torque). The test cost about 3 % of an ellipse step and 5–7 %
+        // of a disc step (`bench --ab`, docs/BENCHMARKS.md).
     }
 }
 
