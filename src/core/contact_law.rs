@@ -656,3 +656,28 @@ impl Commit<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_coulomb_cap_is_clamp_without_its_panic() {
+        // Bit for bit `f64::clamp` wherever clamp is defined (signed zeros, infinities, a NaN
+        // spring), and no panic on a NaN or negative cap: the spring passes through where a
+        // bound is NaN, and a negative cap (min > max) gives clamp's two comparisons' answer.
+        let values = [-2.5, -1.0, -0.0, 0.0, 1e-300, 0.75, 1.0, 3.0, f64::INFINITY, f64::NAN];
+        for &cap in &[0.0, -0.0, 1e-300, 0.75, 1.0, 2.0, f64::INFINITY] {
+            for &xi in &values {
+                let (got, want) = (coulomb_cap(xi, cap), xi.clamp(-cap, cap));
+                assert_eq!(got.to_bits(), want.to_bits(), "ξ = {xi}, cap = {cap}");
+                let neg = coulomb_cap(-xi, cap);
+                assert_eq!(neg.to_bits(), (-xi).clamp(-cap, cap).to_bits(), "ξ = {}", -xi);
+            }
+        }
+        for &xi in &[-1.0, 0.0, 2.0] {
+            assert_eq!(coulomb_cap(xi, f64::NAN), xi, "a NaN cap leaves ξ = {xi}");
+        }
+        assert_eq!(coulomb_cap(0.5, -1.0), -1.0);
+    }
+}
