@@ -12,11 +12,20 @@ sequential runs cannot arrange. A and B are `arrest` binaries (each runs `arrest
         --particles 1000 --aspect-ratio 3 --friction 0.4 --steps 4000 --repeat 5
     scripts/bench_pair.py 4 lammps target/release/arrest -- --steps 10000 --repeat 5
     scripts/bench_pair.py --cache-dir /tmp/bench 4 lammps target/release/arrest -- --steps 10000
+    scripts/bench_pair.py --same-core 6 lammps target/release/arrest -- \
+        --particles 1000 --aspect-ratio 3 --friction 0.4 --steps 4000 --repeat 5
+
+`--same-core` runs A and B one after the other on core 0 instead (A B, then B A, …), the other
+core idle: "LAMMPS run beside it on the same core" of issue 13. Side by side, the two programs
+slow each other (session 29: LAMMPS 5–9 M particle-steps/s beside arrest, 10 M alone), and by
+different amounts, so the side-by-side ratio to LAMMPS is biased; use --same-core for it. Keep
+LAMMPS at its reference length (--lammps-steps, default 100000): its throughput depends on the
+run's length (13 M/s over 20 000 steps, 10 M/s over 10⁵ on the same core).
 
 On a host whose cores change speed within seconds (session 29: one binary's rounds scattered
-0.50–1.71) these rounds cannot resolve a few per cent; time a change to the core in one process
-with `arrest bench --ab` (feature `ab`, docs/BENCHMARKS.md "Issue 13, thirteenth step") and
-keep this script for ratios to LAMMPS, which runs as another process anyway.
+0.50–1.71) neither mode resolves a few per cent between two arrest binaries; time a change to
+the core in one process with `arrest bench --ab` (feature `ab`, docs/BENCHMARKS.md "Issue 13,
+thirteenth step").
 
 The two packing caches (.arrest-cache-core0 and -core1) are in the working directory unless
 `--cache-dir` (given before the rounds) names another.
@@ -32,20 +41,21 @@ from pathlib import Path
 LAMMPS_INPUT = Path(__file__).resolve().parents[2] / "shared/bench/lammps/in.discs2d"
 
 
-def command(what, core, bench_args, cache_dir):
+def command(what, core, bench_args, cache_dir, lammps_steps=100000):
     pin = ["taskset", "-c", str(core)]
     if what == "lammps":
-        return pin + ["lmp", "-in", str(LAMMPS_INPUT), "-var", "nsteps", "100000", "-log", "none"]
+        return pin + ["lmp", "-in", str(LAMMPS_INPUT), "-var", "nsteps", str(lammps_steps),
+                      "-log", "none"]
     # Each core its own packing cache, so that two runs never write one file.
     cache = str(Path(cache_dir) / f".arrest-cache-core{core}")
     return pin + [what, "bench", "--threads", "1", "--cache", cache] + bench_args
 
 
-def throughput(what, out):
+def throughput(what, out, lammps_steps=100000):
     """Million particle-steps per second."""
     if what == "lammps":
         loop = float(re.findall(r"Loop time of ([0-9.]+)", out)[-1])
-        return 1024 * 1e5 / loop / 1e6
+        return 1024 * lammps_steps / loop / 1e6
     return json.loads(out.strip().splitlines()[-1])["particle_steps_per_sec"] / 1e6
 
 
@@ -56,29 +66,65 @@ def main():
     p.add_argument("b", help="an arrest binary, or 'lammps'")
     p.add_argument("--cache-dir", default=".",
                    help="where the two packing caches .arrest-cache-core0/1 live (default: here)")
+    p.add_argument("--same-core", action="store_true",
+                   help="run A and B one after the other on core 0 (A B, then B A, …) instead "
+                        "of side by side on the two cores")
+    p.add_argument("--lammps-steps", type=int, default=100000,
+                   help="LAMMPS steps per run (default 100000; shorter runs suit --same-core)")
     p.add_argument("bench_args", nargs="*", help="options of `arrest bench` (after --)")
     args = p.parse_args()
     if args.rounds < 1:
         sys.exit("rounds must be at least 1")
+    if args.lammps_steps < 1:
+        sys.exit("--lammps-steps must be at least 1")
+    if args.same_core:
+        same_core(args)
+        return
     ratios = []
     for r in range(args.rounds):
         core_a, core_b = (0, 1) if r % 2 == 0 else (1, 0)
         procs = [
-            subprocess.Popen(command(w, c, args.bench_args, args.cache_dir), stdout=subprocess.PIPE,
-                             stderr=subprocess.DEVNULL, text=True)
+            subprocess.Popen(command(w, c, args.bench_args, args.cache_dir, args.lammps_steps),
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
             for w, c in ((args.a, core_a), (args.b, core_b))
         ]
         outs = [proc.communicate()[0] for proc in procs]
         for proc, w in zip(procs, (args.a, args.b)):
             if proc.returncode != 0:
                 sys.exit(f"{w} failed (exit {proc.returncode})")
-        ta, tb = throughput(args.a, outs[0]), throughput(args.b, outs[1])
+        ta = throughput(args.a, outs[0], args.lammps_steps)
+        tb = throughput(args.b, outs[1], args.lammps_steps)
         ratios.append(tb / ta)
         print(f"round {r}: A on core {core_a} {ta:.3f}, B on core {core_b} {tb:.3f} M/s; "
               f"B/A {tb / ta:.3f}", flush=True)
     spread = f", sd {statistics.stdev(ratios):.3f}" if len(ratios) > 1 else ""
     print(f"B/A median {statistics.median(ratios):.3f}, mean {statistics.mean(ratios):.3f}{spread}"
           f" over {len(ratios)} rounds")
+
+
+def same_core(args):
+    """A and B one after the other on core 0, the order swapped every round; B/A per round from
+    the two consecutive runs, and the ratio of the two medians."""
+    ratios, ta_all, tb_all = [], [], []
+    for r in range(args.rounds):
+        order = [args.a, args.b] if r % 2 == 0 else [args.b, args.a]
+        got = {}
+        for w in order:
+            out = subprocess.run(command(w, 0, args.bench_args, args.cache_dir, args.lammps_steps),
+                                 capture_output=True, text=True)
+            if out.returncode != 0:
+                sys.exit(f"{w} failed (exit {out.returncode})")
+            got[w] = throughput(w, out.stdout, args.lammps_steps)
+        ta, tb = got[args.a], got[args.b]
+        ta_all.append(ta)
+        tb_all.append(tb)
+        ratios.append(tb / ta)
+        print(f"round {r} (core 0, {'A B' if r % 2 == 0 else 'B A'}): A {ta:.3f}, B {tb:.3f} M/s; "
+              f"B/A {tb / ta:.3f}", flush=True)
+    spread = f", sd {statistics.stdev(ratios):.3f}" if len(ratios) > 1 else ""
+    print(f"B/A median {statistics.median(ratios):.3f}, mean {statistics.mean(ratios):.3f}{spread}"
+          f" over {len(ratios)} rounds; median B / median A "
+          f"{statistics.median(tb_all) / statistics.median(ta_all):.3f}")
 
 
 if __name__ == "__main__":
