@@ -2,9 +2,9 @@
 """Paired benchmark on a noisy two-core host (docs/BENCHMARKS.md, "Issue 13, ninth step").
 
 Runs A and B at the same time, one on each core (taskset -c 0 / -c 1), swapping the cores every
-round, and prints the ratio B/A of their throughputs per round and its median: the host's slow
-minutes and the difference between the two cores fall on both sides of the ratio, which
-sequential runs cannot arrange. A and B are `arrest` binaries (each runs `arrest bench --threads
+round, and prints the ratio B/A of their throughputs per round and its median, so that the
+host's slow minutes and the difference between the two cores fall on both sides of the ratio;
+or, with `--same-core`, one after the other on core 0 (see below: the mode for ratios to LAMMPS). A and B are `arrest` binaries (each runs `arrest bench --threads
 1` with the options given after `--`) or the word `lammps` (`lmp -in in.discs2d -var nsteps
 100000`, throughput = 1024 × 10⁵ / loop time).
 
@@ -70,7 +70,8 @@ def main():
                    help="run A and B one after the other on core 0 (A B, then B A, …) instead "
                         "of side by side on the two cores")
     p.add_argument("--lammps-steps", type=int, default=100000,
-                   help="LAMMPS steps per run (default 100000; shorter runs suit --same-core)")
+                   help="LAMMPS steps per run (default: the reference 100000; LAMMPS's "
+                        "throughput depends on the run's length)")
     p.add_argument("bench_args", nargs="*", help="options of `arrest bench` (after --)")
     args = p.parse_args()
     if args.rounds < 1:

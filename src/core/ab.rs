@@ -1,12 +1,12 @@
 //! In-process A/B experiments (feature `ab`; benchmark builds only, never a build for users).
 //!
-//! On a shared host the speed of one core moves by tens of per cent within seconds (another
-//! tenant on its sibling hyperthread, the shared cache), so two binaries timed one after the
+//! On a shared host the speed of one core moves by tens of per cent within seconds (presumably
+//! another tenant on the same physical core or cache), so two binaries timed one after the
 //! other, or side by side on the two cores, differ by more than most changes to the core are
 //! worth (docs/BENCHMARKS.md, "Issue 13, thirteenth step"). An experiment instead builds both
 //! code paths into one binary, selected by [`variant`], and `arrest bench --ab` alternates them
-//! every repetition of one run on one core: both see the same host, and the ratio of their summed
-//! times is the change's effect. Both paths must give the same trajectory (check with
+//! over the repetitions of one run on one core (A B B A …): both see the same host, and the ratio
+//! of their mean times per repetition is the change's effect. Both paths must give the same trajectory (check with
 //! `scripts/bit_identity.sh` on two builds), so alternating them does not change the run.
 
 use std::sync::atomic::{AtomicU8, Ordering};

@@ -256,7 +256,8 @@ pub fn approach_rate(c: &PairContact, vi: &Dof, vj: &Dof) -> f64 {
     dx * c.nx + dy * c.ny
 }
 
-/// The spring ξ capped by Coulomb, clamped to [−cap, cap] (cap = μp k_n δn/k_t): `f64::clamp`'s
+/// The spring ξ capped by Coulomb, clamped to [−cap, cap] with cap = μp k_n δn/k_t, i.e.
+/// k_t |ξ| ≤ μp k_n δn (docs/MODEL.md; ξ and cap are lengths): `f64::clamp`'s
 /// operations without its check of the bounds, which panics on a NaN cap — the overlap of a
 /// step that has already gone non-finite at its first stage, whose second stage must run on to
 /// the particles' test of their velocities and the step's clean refusal.

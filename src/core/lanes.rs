@@ -30,6 +30,9 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 /// Number of lanes.
 pub const LANES: usize = 4;
 
+/// The bit mask of [`F4::lt_mask`] with every lane set.
+pub const ALL_LANES: u8 = (1 << LANES) - 1;
+
 /// Four f64 lanes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct F4(pub [f64; LANES]);
@@ -62,13 +65,6 @@ impl F4 {
         F4([a[0].abs(), a[1].abs(), a[2].abs(), a[3].abs()])
     }
 
-    /// Lanewise `self < other`.
-    #[inline(always)]
-    pub fn lt(self, other: F4) -> [bool; LANES] {
-        let (a, b) = (self.0, other.0);
-        [a[0] < b[0], a[1] < b[1], a[2] < b[2], a[3] < b[3]]
-    }
-
     /// Whether every lane of every value is finite, in one test of one sum: x · 0 is ±0 for a
     /// finite x and NaN for ±∞ or NaN, and a NaN term makes the sum NaN (twelve scalar tests
     /// per group of particles cost more).
@@ -78,14 +74,9 @@ impl F4 {
         spread.0.iter().fold(0.0, |acc, &d| acc + d) == 0.0
     }
 
-    /// Lanewise `self > other`.
-    #[inline(always)]
-    pub fn gt(self, other: F4) -> [bool; LANES] {
-        other.lt(self)
-    }
-
-    /// Lanewise `self < other` as a bit mask, bit l for lane l (one packed compare and a mask
-    /// extraction, where an array of four flags costs four extractions and their tests).
+    /// Lanewise `self < other` as a bit mask, bit l for lane l ([`ALL_LANES`] if true in every
+    /// lane): one packed compare and a mask extraction, where an array of four flags costs four
+    /// extractions and their tests.
     #[inline(always)]
     pub fn lt_mask(self, other: F4) -> u8 {
         let (a, b) = (self.0, other.0);
@@ -243,8 +234,8 @@ mod tests {
             let (x, y) = (a.0[l], b.0[l]);
             assert_eq!(r.0[l].to_bits(), ((x * y + x) / y - x.abs().sqrt()).to_bits());
         }
-        assert_eq!(a.lt(b), [false, true, false, true]);
         assert_eq!(a.lt_mask(b), 0b1010);
+        assert_eq!(a.lt_mask(a + 1.0), ALL_LANES);
         assert_eq!(b.lt_mask(a), 0b0101);
         assert_eq!(a.lt_mask(F4::splat(f64::NAN)), 0, "NaN compares false");
         assert_eq!((-a).0[1], 2.0);

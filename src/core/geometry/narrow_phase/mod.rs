@@ -29,7 +29,7 @@
 //! The contact point is the midpoint (p_i + p_j)/2 of the two support points.
 
 use super::ellipse::Ellipse;
-use crate::core::lanes::{F4, F8, LANES, Lane};
+use crate::core::lanes::{ALL_LANES, F4, F8, LANES, Lane};
 use std::ops::{Div, Mul, Sub};
 
 /// Perram–Wertheim Newton stops when the step in λ is below this.
@@ -517,14 +517,15 @@ pub fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
 /// [`rotate_unit`] in [`LANES`] lanes: each lane gets the scalar function's result bit for bit.
 #[inline(always)]
 pub fn rotate_unit_x4(ux: F4, uy: F4, angle: F4) -> (F4, F4) {
-    let small = angle.abs().lt(F4::splat(1e-3));
-    let (s, c) = if small == [true; LANES] {
+    let small = angle.abs().lt_mask(F4::splat(1e-3));
+    let (s, c) = if small == ALL_LANES {
         small_angle_sin_cos(angle)
     } else {
         let (mut s, mut c) = ([0.0; LANES], [0.0; LANES]);
         for l in 0..LANES {
             let a = angle.0[l];
-            (s[l], c[l]) = if small[l] { small_angle_sin_cos(a) } else { a.sin_cos() };
+            let small = small >> l & 1 == 1;
+            (s[l], c[l]) = if small { small_angle_sin_cos(a) } else { a.sin_cos() };
         }
         (F4(s), F4(c))
     };
