@@ -31,35 +31,35 @@ use super::lanes::LANES;
 use super::parallel;
 use super::state::Dof;
 
-/// The contact force and torque on one particle of a pair at one evaluation: what the force
-/// gather adds for it. 24 bytes: padding it to 32 for aligned loads measured 13 % slower at
-/// N = 10 000, where the step streams the stage buffers (docs/BENCHMARKS.md).
+/// Contact force and torques of one pair at one evaluation: the force (f_x, f_y) on i (−f on j)
+/// and the torques τ_i on i and τ_j on j. 32 bytes, a third less than the 48 of the layout
+/// before it ([f_x, f_y, τ_i] and [−f_x, −f_y, τ_j]): the gather subtracts the force for the
+/// pair's second particle, which is bit for bit adding its negation (IEEE 754: x − y is
+/// x + (−y)), and reads a particle's pairs as the second and as the first in two loops
+/// ([`PairList::as_second`], [`PairList::as_first`]), so that no entry needs a selection. With
+/// it the memory-bound N = 10 000 step ran about 12 % faster; a single loop that selects the
+/// sign and the torque per entry cost 5–12 % more instructions (docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]
-pub struct SideForce {
-    /// Force, x.
+pub struct PairForce {
+    /// Force on i, x.
     pub fx: f64,
-    /// Force, y.
+    /// Force on i, y.
     pub fy: f64,
-    /// Torque.
-    pub torque: f64,
+    /// Torque on i.
+    pub torque_i: f64,
+    /// Torque on j.
+    pub torque_j: f64,
 }
 
-/// Contact force and torques of one pair at one evaluation, as the two particles receive them:
-/// `[on i, on j]`, with (f_x, f_y, τ_i) on i and (−f_x, −f_y, τ_j) on j. The negations are
-/// exact, so the gather adds plain entries (indexed by the incidence list's `2·pair + side`)
-/// and sums exactly what subtracting i's force would.
-pub type PairForce = [SideForce; 2];
-
-/// The forces of a pair not in contact: the j side holds the zeros' negations, which is what
-/// the j side of any force is.
-pub const NO_FORCE: PairForce =
-    [SideForce { fx: 0.0, fy: 0.0, torque: 0.0 }, SideForce { fx: -0.0, fy: -0.0, torque: 0.0 }];
+/// The forces of a pair not in contact (the gather subtracts +0 for j, which adds the −0 the
+/// 48-byte layout stored).
+pub const NO_FORCE: PairForce = PairForce { fx: 0.0, fy: 0.0, torque_i: 0.0, torque_j: 0.0 };
 
 /// The pair force with (f_x, f_y) on i and torques τ_i, τ_j.
 #[inline(always)]
 pub fn pair_force(fx: f64, fy: f64, torque_i: f64, torque_j: f64) -> PairForce {
-    [SideForce { fx, fy, torque: torque_i }, SideForce { fx: -fx, fy: -fy, torque: torque_j }]
+    PairForce { fx, fy, torque_i, torque_j }
 }
 
 /// Geometry of one contact at one evaluation; meaningful only when the pair's warm start says
@@ -87,7 +87,7 @@ pub struct PairContact {
 /// Everything one evaluation writes per pair.
 #[derive(Clone, Debug, Default)]
 pub struct StageBuffers {
-    /// Forces and torques, per pair and side ([`PairForce`]).
+    /// Forces and torques, per pair ([`PairForce`]).
     pub force: Vec<PairForce>,
     /// Contact geometry (valid where `warm[k].in_contact()`).
     pub contact: Vec<PairContact>,

@@ -54,7 +54,7 @@ impl<'a> Evaluated<'a> {
         (0..pairs.len()).filter(|&k| stage.warm[k].in_contact()).map(move |k| {
             let i = pairs.i[k] as usize;
             let j = pairs.j[k] as usize;
-            let (c, f) = (&stage.contact[k], &stage.force[k][0]);
+            let (c, f) = (&stage.contact[k], &stage.force[k]);
             ContactView {
                 i,
                 j,
@@ -71,7 +71,7 @@ impl<'a> Evaluated<'a> {
     /// Summed contact force and torque (F_x, F_y, τ) on each particle.
     pub fn contact_forces(self) -> Vec<Dof> {
         let s = self.system;
-        let force = s.buf.stage[0].force.as_flattened();
+        let force = &s.buf.stage[0].force;
         (0..s.n_total()).map(|p| motion::gather(force, &s.model.pairs, p)).collect()
     }
 

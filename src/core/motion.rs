@@ -10,7 +10,7 @@
 //! re-derived from θ at every pair-list rebuild. The formulas are written once, generic over
 //! [`Lane`], for the scalar path and the lanes of four particles.
 
-use super::contact_law::SideForce;
+use super::contact_law::PairForce;
 use super::drag::ChwangWu;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::PairList;
@@ -87,38 +87,39 @@ pub fn body_of(p: &Pose, a: f64, b: f64) -> Ellipse {
     Ellipse::with_direction(p.x, p.y, a, b, p.cos, p.sin)
 }
 
-/// Sum of the contact forces and torques on particle p over its incident pairs, in pair order
-/// (the same order whatever the thread count), from the per-side entries of the pair pass
-/// (`force` is [`StageBuffers::force`](super::contact_law::StageBuffers) flattened: entry
-/// `2·pair + side`, as the incidence list names them). Pairs not in contact contribute exact
-/// zeros.
-///
-/// Branch-free and without selection: the j side's entry already holds the negated force
-/// ([`PairForce`](super::contact_law::PairForce)), so whether p is a pair's i or j (random
-/// along the list) costs nothing here.
+/// Sum of the contact forces and torques on particle p over its pairs, in pair order (the same
+/// order whatever the thread count), from the pair pass's [`PairForce`]s: first the pairs (·, p),
+/// whose force p receives negated (subtracted, which is bit for bit adding the negation), then
+/// the run of pairs (p, ·). Pairs not in contact contribute exact zeros.
 #[inline]
-pub fn gather(force: &[SideForce], pairs: &PairList, p: usize) -> Dof {
-    gather_entries(force, pairs.incident(p))
+pub fn gather(force: &[PairForce], pairs: &PairList, p: usize) -> Dof {
+    gather_entries(force, pairs.as_second(p), pairs.as_first(p))
 }
 
-/// [`gather`] over a particle's incidence entries.
+/// [`gather`] over a particle's pairs as the second particle (`second`) and as the first
+/// (`first`).
 #[inline(always)]
-fn gather_entries(force: &[SideForce], entries: &[u32]) -> Dof {
+fn gather_entries(force: &[PairForce], second: &[u32], first: std::ops::Range<usize>) -> Dof {
     let mut f = Dof::default();
-    for &e in entries {
-        let o = &force[e as usize];
+    for &k in second {
+        let o = &force[k as usize];
+        f.x -= o.fx;
+        f.y -= o.fy;
+        f.theta += o.torque_j;
+    }
+    for o in &force[first] {
         f.x += o.fx;
         f.y += o.fy;
-        f.theta += o.torque;
+        f.theta += o.torque_i;
     }
     f
 }
 
 /// Inputs of a particle pass over the mobile particles.
 pub struct ParticlePass<'a> {
-    /// Pair forces of the evaluated stage, per side (flattened
-    /// [`StageBuffers::force`](super::contact_law::StageBuffers)).
-    pub force: &'a [SideForce],
+    /// Pair forces of the evaluated stage
+    /// ([`StageBuffers::force`](super::contact_law::StageBuffers)).
+    pub force: &'a [PairForce],
     /// Pair list (for its incidence).
     pub pairs: &'a PairList,
     /// External forces and torques (tests).
@@ -222,8 +223,10 @@ impl ParticlePass<'_> {
         for g in 0..groups {
             let o = g * LANES;
             let mut force = [Dof::default(); LANES];
-            for (f, e) in force.iter_mut().zip(self.pairs.incident_run(base + o, LANES)) {
-                *f = gather_entries(self.force, e);
+            for (f, (second, first)) in
+                force.iter_mut().zip(self.pairs.incidence_run(base + o, LANES))
+            {
+                *f = gather_entries(self.force, second, first);
             }
             let q = &pose[o..o + LANES];
             let (ux, uy, omega) = self.velocity(

@@ -244,7 +244,7 @@ fn particle_pass(
     // Wall particles first: their contact forces (the top wall's F_y drives it) and velocities,
     // which a fluid dilating with the cell needs before the particles' velocities.
     for p in n..m.n_total() {
-        buf.scratch[p].force = motion::gather(buf.stage[s].force.as_flattened(), &m.pairs, p);
+        buf.scratch[p].force = motion::gather(&buf.stage[s].force, &m.pairs, p);
     }
     let mut fluid_dilation = 0.0;
     if let Some(w) = m.walls {
@@ -272,7 +272,7 @@ fn particle_pass(
     let (vel_out, vel0): (&mut [Dof], &[Dof]) =
         if s == 0 { (&mut vel0[0][..n], &[]) } else { (&mut vel1[0][..n], &vel0[0][..]) };
     let pass = ParticlePass {
-        force: buf.stage[s].force.as_flattened(),
+        force: &buf.stage[s].force,
         pairs: &m.pairs,
         external: m.external_force.as_deref(),
         a: &m.a,
@@ -464,7 +464,7 @@ fn check_step(
             if !(q.x.is_finite() && q.y.is_finite() && q.theta.is_finite()) {
                 return Some(StepFailureKind::NonFinitePosition { particle: p });
             }
-            let f = &motion::gather(buf.stage[last].force.as_flattened(), &m.pairs, p);
+            let f = &motion::gather(&buf.stage[last].force, &m.pairs, p);
             if !(f.x.is_finite() && f.y.is_finite() && f.theta.is_finite()) {
                 return Some(StepFailureKind::NonFiniteForce { particle: p });
             }

@@ -146,7 +146,7 @@ pub struct SystemState {
     pub steps: u64,
     /// Accumulated strain γ_acc = ∫|γ̇| dt.
     pub accumulated_strain: f64,
-    /// Pair list: i, j, x shift.
+    /// Pair list: i, j, x shift; i < j, sorted by (i, j).
     pub pairs: Vec<(u32, u32, f64)>,
     /// Positions at the last rebuild.
     pub ref_pos: Vec<(f64, f64)>,

@@ -509,10 +509,14 @@ impl System {
             && state.warm.len() == npairs
             && state.springs.len() == if frictional { npairs } else { 0 }
             && state.walls.is_some() == (n_bottom + n_top > 0)
-            && state.pairs.iter().all(|&(i, j, _)| i < j && (j as usize) < total);
+            && state.pairs.iter().all(|&(i, j, _)| i < j && (j as usize) < total)
+            // The force gather reads each particle's pairs (p, ·) as one run of the list.
+            && state.pairs.windows(2).all(|w| (w[0].0, w[0].1) < (w[1].0, w[1].1));
         if !consistent {
             return Err(CoreError::Setup(
-                "inconsistent state: array lengths or pair indices do not match".into(),
+                "inconsistent state: array lengths or pair indices do not match, or the pairs \
+                 are not sorted by (i, j)"
+                    .into(),
             ));
         }
         let mut group = vec![Group::Mobile; n_mobile];

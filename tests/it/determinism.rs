@@ -92,6 +92,19 @@ fn save_load_continue_is_bit_identical() {
 }
 
 #[test]
+fn a_state_whose_pairs_are_out_of_order_is_refused() {
+    // The force gather takes each particle's pairs (p, ·) as one run of the sorted list: a state
+    // (from a file) with two pairs swapped would give wrong forces, so it is refused.
+    let s = sheared(3.0);
+    let mut state = s.to_state();
+    assert!(System::from_state(state.clone()).is_ok());
+    let k = (1..state.pairs.len()).find(|&k| state.pairs[k].0 != state.pairs[k - 1].0).unwrap();
+    state.pairs.swap(k - 1, k);
+    let Err(err) = System::from_state(state) else { panic!("unsorted pairs must be refused") };
+    assert!(format!("{err}").contains("sorted by (i, j)"), "{err}");
+}
+
+#[test]
 fn corrupt_or_truncated_state_files_are_rejected() {
     let s = sheared(3.0);
     let bytes =

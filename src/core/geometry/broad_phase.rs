@@ -8,9 +8,11 @@
 //! [0, L_x) only at rebuilds, so the shift stays exact in between). The list is sorted by (i, j)
 //! with i < j, so it is canonical: it does not depend on cell layout or thread count.
 //!
-//! The build also fills a per-particle incidence list (CSR): for particle p, the pairs that
-//! contain it, in increasing pair order. Forces are reduced by gathering over it, which gives a
-//! summation order independent of how the pair pass was split over threads.
+//! The build also fills a per-particle incidence: for particle p, the pairs in which it is the
+//! second particle (a CSR list) and the run of pairs in which it is the first (a range of the
+//! sorted list). Together they are p's pairs in increasing pair order, since every pair (i, p)
+//! has i < p and so comes before the pairs (p, j). Forces are reduced by gathering over them,
+//! which gives a summation order independent of how the pair pass was split over threads.
 
 /// Particle groups: pairs within the same rigid wall are never listed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,10 +34,13 @@ pub struct PairList {
     pub j: Vec<u32>,
     /// x shift to add to x_j for the minimum image (0 or ±L_x).
     pub shift: Vec<f64>,
-    /// CSR offsets into `incidence`, one per particle plus one.
-    pub incidence_offsets: Vec<u32>,
-    /// Entries `2·pair + side`, side 0 if the particle is the pair's i, 1 if it is j.
-    pub incidence: Vec<u32>,
+    /// The pairs (p, ·) of particle p are `first_offsets[p]..first_offsets[p + 1]` (the list
+    /// is sorted by i); one entry per particle plus one.
+    pub first_offsets: Vec<u32>,
+    /// CSR offsets into `second`, one per particle plus one.
+    pub second_offsets: Vec<u32>,
+    /// The pairs (·, p) of each particle p, in increasing order.
+    pub second: Vec<u32>,
 }
 
 impl PairList {
@@ -67,20 +72,35 @@ impl PairList {
         build_incidence(n, self);
     }
 
-    /// The incidence entries of particle p.
+    /// The pairs (·, p) in which particle p is the second particle, in increasing order: they
+    /// all come before the pairs of [`PairList::as_first`].
     #[inline]
-    pub fn incident(&self, p: usize) -> &[u32] {
-        let lo = self.incidence_offsets[p] as usize;
-        let hi = self.incidence_offsets[p + 1] as usize;
-        &self.incidence[lo..hi]
+    pub fn as_second(&self, p: usize) -> &[u32] {
+        let lo = self.second_offsets[p] as usize;
+        let hi = self.second_offsets[p + 1] as usize;
+        &self.second[lo..hi]
     }
 
-    /// [`PairList::incident`] of the `count` particles from `first` on, in order, their offsets
-    /// read as one slice (one bounds check for all: the particle pass's groups).
+    /// The pairs (p, ·) in which particle p is the first particle: a run of the list.
+    #[inline]
+    pub fn as_first(&self, p: usize) -> std::ops::Range<usize> {
+        self.first_offsets[p] as usize..self.first_offsets[p + 1] as usize
+    }
+
+    /// [`PairList::as_second`] and [`PairList::as_first`] of the `count` particles from `first`
+    /// on, in order, their offsets read as two slices (two bounds checks for all: the particle
+    /// pass's groups).
     #[inline(always)]
-    pub fn incident_run(&self, first: usize, count: usize) -> impl Iterator<Item = &[u32]> {
-        let offsets = &self.incidence_offsets[first..first + count + 1];
-        offsets.windows(2).map(|w| &self.incidence[w[0] as usize..w[1] as usize])
+    pub fn incidence_run(
+        &self,
+        first: usize,
+        count: usize,
+    ) -> impl Iterator<Item = (&[u32], std::ops::Range<usize>)> {
+        let second = &self.second_offsets[first..first + count + 1];
+        let firsts = &self.first_offsets[first..first + count + 1];
+        second.windows(2).zip(firsts.windows(2)).map(|(s, f)| {
+            (&self.second[s[0] as usize..s[1] as usize], f[0] as usize..f[1] as usize)
+        })
     }
 }
 
@@ -114,9 +134,7 @@ impl CellList {
         out.shift.clear();
         self.keys.clear();
         if n == 0 {
-            out.incidence_offsets.clear();
-            out.incidence_offsets.push(0);
-            out.incidence.clear();
+            build_incidence(0, out);
             return;
         }
         let r_max = radius.iter().cloned().fold(0.0, f64::max);
@@ -202,27 +220,30 @@ impl CellList {
     }
 }
 
-/// Fill the incidence CSR of `list` for n particles.
+/// Fill the incidence of `list` for n particles: the run of pairs (p, ·) and the CSR list of
+/// pairs (·, p) of each particle p. The list must be sorted by i (it is, by (i, j)).
 pub fn build_incidence(n: usize, list: &mut PairList) {
-    let offsets = &mut list.incidence_offsets;
-    offsets.clear();
-    offsets.resize(n + 1, 0);
+    debug_assert!(list.i.windows(2).all(|w| w[0] <= w[1]), "pair list not sorted by i");
+    let first = &mut list.first_offsets;
+    first.clear();
+    first.resize(n + 1, 0);
+    let second = &mut list.second_offsets;
+    second.clear();
+    second.resize(n + 1, 0);
     for k in 0..list.i.len() {
-        offsets[list.i[k] as usize + 1] += 1;
-        offsets[list.j[k] as usize + 1] += 1;
+        first[list.i[k] as usize + 1] += 1;
+        second[list.j[k] as usize + 1] += 1;
     }
     for p in 0..n {
-        offsets[p + 1] += offsets[p];
+        first[p + 1] += first[p];
+        second[p + 1] += second[p];
     }
-    list.incidence.clear();
-    list.incidence.resize(offsets[n] as usize, 0);
-    let mut fill: Vec<u32> = offsets[..n].to_vec();
-    for k in 0..list.i.len() {
-        let i = list.i[k] as usize;
+    list.second.clear();
+    list.second.resize(second[n] as usize, 0);
+    let mut fill: Vec<u32> = second[..n].to_vec();
+    for k in 0..list.j.len() {
         let j = list.j[k] as usize;
-        list.incidence[fill[i] as usize] = 2 * k as u32;
-        fill[i] += 1;
-        list.incidence[fill[j] as usize] = 2 * k as u32 + 1;
+        list.second[fill[j] as usize] = k as u32;
         fill[j] += 1;
     }
 }
@@ -267,16 +288,21 @@ mod tests {
         }
         let got: Vec<(u32, u32)> = list.i.iter().cloned().zip(list.j.iter().cloned()).collect();
         assert_eq!(got, expect);
-        // Incidence: each pair appears twice, in increasing order per particle.
+        // Incidence: each particle's pairs as the second particle, then as the first, are all
+        // its pairs, in increasing order.
+        let mut seen = 0;
         for p in 0..n {
-            let inc = list.incident(p);
-            assert!(inc.windows(2).all(|w| w[0] < w[1]));
-            for &e in inc {
-                let k = (e >> 1) as usize;
-                let side = e & 1;
-                assert_eq!(if side == 0 { list.i[k] } else { list.j[k] } as usize, p);
-            }
+            let second = list.as_second(p);
+            let first = list.as_first(p);
+            let all: Vec<usize> = second.iter().map(|&k| k as usize).chain(first.clone()).collect();
+            assert!(all.windows(2).all(|w| w[0] < w[1]), "particle {p}: {all:?}");
+            second.iter().for_each(|&k| assert_eq!(list.j[k as usize] as usize, p));
+            first.clone().for_each(|k| assert_eq!(list.i[k] as usize, p));
+            let expect =
+                (0..list.len()).filter(|&k| list.i[k] as usize == p || list.j[k] as usize == p);
+            assert_eq!(all, expect.collect::<Vec<_>>());
+            seen += all.len();
         }
-        assert_eq!(list.incidence.len(), 2 * list.len());
+        assert_eq!(seen, 2 * list.len());
     }
 }
