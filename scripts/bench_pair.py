@@ -40,9 +40,13 @@ import re
 import statistics
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 LAMMPS_INPUT = Path(__file__).resolve().parents[2] / "shared/bench/lammps/in.discs2d"
+# LAMMPS writes its compressed packing (discs_phi0.84.data) into its working directory: a
+# scratch directory, not the caller's (the repository).
+LAMMPS_DIR = tempfile.mkdtemp(prefix="bench_pair-lammps-")
 
 
 def command(what, core, bench_args, cache_dir, lammps_steps=100000, threads=1):
@@ -99,7 +103,8 @@ def main():
         core_a, core_b = (0, 1) if r % 2 == 0 else (1, 0)
         procs = [
             subprocess.Popen(command(w, c, args.bench_args, args.cache_dir, args.lammps_steps),
-                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                             cwd=LAMMPS_DIR if w == "lammps" else None)
             for w, c in ((args.a, core_a), (args.b, core_b))
         ]
         outs = [proc.communicate()[0] for proc in procs]
@@ -125,7 +130,8 @@ def same_core(args):
         got = {}
         for side, w, threads in runs if r % 2 == 0 else runs[::-1]:
             cmd = command(w, 0, args.bench_args, args.cache_dir, args.lammps_steps, threads)
-            out = subprocess.run(cmd, capture_output=True, text=True)
+            out = subprocess.run(cmd, capture_output=True, text=True,
+                                 cwd=LAMMPS_DIR if w == "lammps" else None)
             if out.returncode != 0:
                 sys.exit(f"{w} failed (exit {out.returncode})")
             got[side] = throughput(w, out.stdout, args.lammps_steps)
