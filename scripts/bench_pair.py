@@ -20,9 +20,9 @@ or, with `--same-core`, one after the other on core 0 (see below: the mode for r
 `--same-core` runs A and B one after the other on core 0 instead (A B, then B A, …), the other
 core idle: "LAMMPS run beside it on the same core" of issue 13. With `--threads-b 2`, B runs on
 both cores with two threads, so that A = B gives the two-thread scaling, one-thread and
-two-thread runs alternating. Side by side, the two programs
-slow each other (session 29: LAMMPS 5–9 M particle-steps/s beside arrest, 10 M alone), and by
-different amounts, so the side-by-side ratio to LAMMPS is biased; use --same-core for it. Keep
+two-thread runs alternating. Side by side, the two programs slow each other (session 29: LAMMPS
+5–9 M particle-steps/s beside arrest, 10 M alone), and by different amounts, so the side-by-side
+ratio to LAMMPS is biased; use --same-core for it. Keep
 LAMMPS at its reference length (--lammps-steps, default 100000): its throughput depends on the
 run's length (13 M/s over 20 000 steps, 10 M/s over 10⁵ on the same core).
 
@@ -35,8 +35,10 @@ The two packing caches (.arrest-cache-core0 and -core1) are in the working direc
 `--cache-dir` (given before the rounds) names another.
 """
 import argparse
+import atexit
 import json
 import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -47,6 +49,7 @@ LAMMPS_INPUT = Path(__file__).resolve().parents[2] / "shared/bench/lammps/in.dis
 # LAMMPS writes its compressed packing (discs_phi0.84.data) into its working directory: a
 # scratch directory, not the caller's (the repository).
 LAMMPS_DIR = tempfile.mkdtemp(prefix="bench_pair-lammps-")
+atexit.register(shutil.rmtree, LAMMPS_DIR, ignore_errors=True)
 
 
 def command(what, core, bench_args, cache_dir, lammps_steps=100000, threads=1):
