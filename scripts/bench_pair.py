@@ -14,15 +14,12 @@ or, with `--same-core`, one after the other on core 0 (see below: the mode for r
     scripts/bench_pair.py --cache-dir /tmp/bench 4 lammps target/release/arrest -- --steps 10000
     scripts/bench_pair.py --same-core 6 lammps target/release/arrest -- \
         --particles 1000 --aspect-ratio 3 --friction 0.4 --steps 4000 --repeat 5
-    scripts/bench_pair.py --same-core --threads-b 2 6 target/release/arrest \
-        target/release/arrest -- --particles 1000 --aspect-ratio 3 --friction 0.4 --steps 4000
 
 `--same-core` runs A and B one after the other on core 0 instead (A B, then B A, …), the other
-core idle: "LAMMPS run beside it on the same core" of issue 13. With `--threads-b 2`, B runs on
-both cores with two threads, so that A = B gives the two-thread scaling, one-thread and
-two-thread runs alternating. Side by side, the two programs slow each other (session 29: LAMMPS
-5–9 M particle-steps/s beside arrest, 10 M alone), and by different amounts, so the side-by-side
-ratio to LAMMPS is biased; use --same-core for it. Keep
+core idle: "LAMMPS run beside it on the same core" of issue 13. (Two-thread scaling:
+scripts/bench_scaling.py.) Side by side, the two programs
+slow each other (session 29: LAMMPS 5–9 M particle-steps/s beside arrest, 10 M alone), and by
+different amounts, so the side-by-side ratio to LAMMPS is biased; use --same-core for it. Keep
 LAMMPS at its reference length (--lammps-steps, default 100000): its throughput depends on the
 run's length (13 M/s over 20 000 steps, 10 M/s over 10⁵ on the same core).
 
@@ -52,17 +49,14 @@ LAMMPS_DIR = tempfile.mkdtemp(prefix="bench_pair-lammps-")
 atexit.register(shutil.rmtree, LAMMPS_DIR, ignore_errors=True)
 
 
-def command(what, core, bench_args, cache_dir, lammps_steps=100000, threads=1):
-    """The command of one run on `core` (with `threads` > 1: on cores core … core + threads − 1,
-    so --threads-b 2 takes both cores of the host)."""
-    cores = ",".join(str(core + t) for t in range(threads))
-    pin = ["taskset", "-c", cores]
+def command(what, core, bench_args, cache_dir, lammps_steps=100000):
+    pin = ["taskset", "-c", str(core)]
     if what == "lammps":
         return pin + ["lmp", "-in", str(LAMMPS_INPUT), "-var", "nsteps", str(lammps_steps),
                       "-log", "none"]
     # Each core its own packing cache, so that two runs never write one file.
     cache = str(Path(cache_dir) / f".arrest-cache-core{core}")
-    return pin + [what, "bench", "--threads", str(threads), "--cache", cache] + bench_args
+    return pin + [what, "bench", "--threads", "1", "--cache", cache] + bench_args
 
 
 def throughput(what, out, lammps_steps=100000):
@@ -86,14 +80,8 @@ def main():
     p.add_argument("--lammps-steps", type=int, default=100000,
                    help="LAMMPS steps per run (default: the reference 100000; LAMMPS's "
                         "throughput depends on the run's length)")
-    p.add_argument("--threads-b", type=int, default=1,
-                   help="with --same-core: B (an arrest binary) runs `bench --threads N` on "
-                        "cores 0 … N−1; A = B with N = 2 gives two-thread scaling B/A")
     p.add_argument("bench_args", nargs="*", help="options of `arrest bench` (after --)")
     args = p.parse_args()
-    if args.threads_b < 1 or (args.threads_b > 1 and (not args.same_core or args.b == "lammps")):
-        sys.exit("--threads-b must be at least 1, and above 1 only with --same-core and an "
-                 "arrest binary as B")
     if args.rounds < 1:
         sys.exit("rounds must be at least 1")
     if args.lammps_steps < 1:
@@ -129,11 +117,12 @@ def same_core(args):
     the two consecutive runs, and the ratio of the two medians."""
     ratios, ta_all, tb_all = [], [], []
     for r in range(args.rounds):
-        runs = [(0, args.a, 1), (1, args.b, args.threads_b)]
+        runs = [(0, args.a), (1, args.b)]
+        # Keyed by side, not by name: A and B may be the same binary (a null comparison).
         got = {}
-        for side, w, threads in runs if r % 2 == 0 else runs[::-1]:
-            cmd = command(w, 0, args.bench_args, args.cache_dir, args.lammps_steps, threads)
-            out = subprocess.run(cmd, capture_output=True, text=True,
+        for side, w in runs if r % 2 == 0 else runs[::-1]:
+            out = subprocess.run(command(w, 0, args.bench_args, args.cache_dir, args.lammps_steps),
+                                 capture_output=True, text=True,
                                  cwd=LAMMPS_DIR if w == "lammps" else None)
             if out.returncode != 0:
                 sys.exit(f"{w} failed (exit {out.returncode})")
