@@ -15,8 +15,7 @@ import steady_curves as sc
 
 
 def stiffness(run):
-    text = (run / "preset.toml").read_text()
-    return float(text.split("[contact]")[1].split("stiffness = ")[1].split()[0])
+    return float(sc.read_preset(run)["contact"]["stiffness"])
 
 
 def main():

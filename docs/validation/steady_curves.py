@@ -27,6 +27,7 @@ import csv
 import gzip
 import json
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -80,6 +81,11 @@ def read_timeseries(run):
     return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
 
 
+def read_preset(run):
+    """The run's preset.toml (as `arrest run` wrote it), parsed."""
+    return tomllib.loads((run / "preset.toml").read_text())
+
+
 def analyse(run):
     columns = read_timeseries(run)
     col = lambda k: columns[k]
@@ -87,10 +93,10 @@ def analyse(run):
     phi, z, syy = col("packing_fraction"), col("contact_number"), col("sigma_yy")
     sxy, syx = col("sigma_xy"), col("sigma_yx")
     wb, wt = col("wall_shear_bottom"), col("wall_shear_top")
-    preset = (run / "preset.toml").read_text()
-    friction = float(preset.split("friction = ")[1].split()[0])
-    count = int(preset.split("count = ")[1].split()[0])
-    start = "continued" if 'kind = "load"' in preset else "random"
+    preset = read_preset(run)
+    friction = float(preset["particles"]["friction"])
+    count = int(preset["particles"]["count"])
+    start = "continued" if preset.get("preparation", {}).get("kind") == "load" else "random"
     j = float(col("shear_rate")[0])
     gap = col("wall_gap")
     s0 = steady_start(strain, phi, syy, gap, col("nematic_order"))
@@ -218,11 +224,10 @@ def main():
     # dilating with the cell, a device for reaching a steady state, "Reaching a steady state at
     # high J") are a different model, not a point of it.
     def other_model(d):
-        text = (d / "preset.toml").read_text()
-        law = text.split('drag = "')[1].split('"')[0] if 'drag = "' in text else "as-printed"
-        return (law != drag or ('fluid_rotation = "' in text
-                                and 'fluid_rotation = "vorticity"' not in text)
-                or 'fluid_dilation = "affine"' in text)
+        model = read_preset(d).get("model", {})
+        return (model.get("drag", "as-printed") != drag
+                or model.get("fluid_rotation", "vorticity") != "vorticity"
+                or model.get("fluid_dilation") == "affine")
     other = [d for d in runs if other_model(d)]
     for d in other:
         print(f"skipped {d.name}: another model")
