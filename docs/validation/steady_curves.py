@@ -24,6 +24,7 @@ runs instead, and `--compare` draws the laws of FITS_JSON taken at S·J beside t
 prediction "this model at J is the other one at S·J", docs/MODEL-NOTES.md "The J scale").
 """
 import csv
+import functools
 import gzip
 import json
 import sys
@@ -81,8 +82,9 @@ def read_timeseries(run):
     return {k: np.array([float(r[k]) if r[k] else np.nan for r in rows]) for k in rows[0]}
 
 
+@functools.cache
 def read_preset(run):
-    """The run's preset.toml (as `arrest run` wrote it), parsed."""
+    """The run's preset.toml (as `arrest run` wrote it), parsed (once per run directory)."""
     return tomllib.loads((run / "preset.toml").read_text())
 
 

@@ -6,8 +6,9 @@
 //! worth (docs/BENCHMARKS.md, "Issue 13, thirteenth step"). An experiment instead builds both
 //! code paths into one binary, selected by [`variant`], and `arrest bench --ab` alternates them
 //! over the repetitions of one run on one core (A B B A …): both see the same host, and the ratio
-//! of their mean times per repetition is the change's effect. Both paths must give the same trajectory (check with
-//! `scripts/bit_identity.sh` on two builds), so alternating them does not change the run.
+//! of their mean times per repetition is the change's effect. Both paths must give the same
+//! trajectory (check with `scripts/bit_identity.sh` on two builds), so alternating them does not
+//! change the run.
 
 use std::sync::atomic::{AtomicU8, Ordering};
 

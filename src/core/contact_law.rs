@@ -37,7 +37,7 @@ use super::state::Dof;
 /// pair's second particle, which is bit for bit adding its negation (IEEE 754: x − y is
 /// x + (−y)), and reads a particle's pairs as the second and as the first in two loops
 /// ([`PairList::as_second`], [`PairList::as_first`]), so that no entry needs a selection. With
-/// it the memory-bound N = 10 000 step ran about 12 % faster; a single loop that selects the
+/// it the memory-bound N = 10 000 step ran 12–15 % faster; a single loop that selects the
 /// sign and the torque per entry cost 5–12 % more instructions (docs/BENCHMARKS.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 #[repr(C)]

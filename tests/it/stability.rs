@@ -361,10 +361,10 @@ fn measured_blow_up_beyond_the_estimated_limit() {
 #[test]
 fn a_contact_force_that_overflows_is_caught_and_the_step_undone() {
     // Two particles on one centre at k_n/P = 10³⁰⁸: k_n δn overflows to ∞ (δn = 2 for the discs
-    // of radius 1, ≈ 4 for the crossed ellipses a = 3, b = 1), so the pair's force is non-finite. The pair pass does not test its forces; the
-    // particles' velocities carry the ∞ or NaN and the step is refused and undone. Four
-    // particles, so that the particle pass runs its lanes; discs and ellipses, with and
-    // without friction.
+    // of radius 1, ≈ 4 for the crossed ellipses a = 3, b = 1), so the pair's force is
+    // non-finite. The pair pass does not test its forces; the particles' velocities carry the
+    // ∞ or NaN and the step is refused and undone. Four particles, so that the particle pass
+    // runs its lanes; discs and ellipses, with and without friction.
     for (alpha, a) in [(1.0, 1.0), (3.0, 3.0)] {
         for friction in [0.0, 0.4] {
             let label = format!("α = {alpha}, μp = {friction}");

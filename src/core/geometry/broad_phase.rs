@@ -223,7 +223,10 @@ impl CellList {
 /// Fill the incidence of `list` for n particles: the run of pairs (p, ·) and the CSR list of
 /// pairs (·, p) of each particle p. The list must be sorted by i (it is, by (i, j)).
 pub fn build_incidence(n: usize, list: &mut PairList) {
-    debug_assert!(list.i.windows(2).all(|w| w[0] <= w[1]), "pair list not sorted by i");
+    // The gather's runs of pairs (p, ·) are wrong for an unsorted list; the builders sort and
+    // `System::from_state` refuses a file's unsorted list, so this guards internal callers at
+    // the cost of one pass over i per rebuild.
+    assert!(list.i.windows(2).all(|w| w[0] <= w[1]), "pair list not sorted by i");
     let first = &mut list.first_offsets;
     first.clear();
     first.resize(n + 1, 0);
