@@ -163,7 +163,8 @@ pub struct ModelParams {
     pub integrator: Integrator,
     /// Time step in units of the contact time t0 (paper: 0.1).
     pub dt_over_t0: f64,
-    /// Verlet-list skin in units of d̄: pairs within a_i + a_j + skin are listed.
+    /// Verlet-list skin in units of d̄: pairs within a_i + a_j + skin are listed (default
+    /// [`DEFAULT_SKIN`]).
     pub skin: f64,
     /// Multiplier on the top wall's drag ζ_w (1 is the model; preparations may use a more mobile
     /// wall while dilute).
@@ -179,6 +180,16 @@ pub struct ModelParams {
     pub fluid_dilation: FluidDilation,
 }
 
+/// The default Verlet skin, 0.03 d̄ (0.1 until 2026-12-21). A numerical choice: the list holds
+/// the pairs in contact plus those within the skin, and is rebuilt once some boundary point may
+/// have moved half a skin. In the paper's scenes a particle moves ~10⁻⁵ d̄ per step (J = 0.1,
+/// δt = 0.1 t0), so even a 0.03 d̄ skin lasts ~10³ steps between rebuilds (a rebuild costs about
+/// as much as 6–10 steps), while the smaller list has 17 % fewer pairs for discs and 9 % fewer
+/// for ellipses: 8–12 % faster runs, preparation included (docs/BENCHMARKS.md, "Issue 13,
+/// fifteenth step"; observables compared in docs/validation/skin_ab). Scenes that move much
+/// faster per step (the viewer's) set a larger one.
+pub const DEFAULT_SKIN: f64 = 0.03;
+
 impl Default for ModelParams {
     fn default() -> Self {
         ModelParams {
@@ -188,7 +199,7 @@ impl Default for ModelParams {
             friction: 0.4,
             integrator: Integrator::Heun,
             dt_over_t0: 0.1,
-            skin: 0.1,
+            skin: DEFAULT_SKIN,
             wall_drag_scale: 1.0,
             drag_law: DragLaw::ChwangWuMinorAxis,
             fluid_rotation: FluidRotation::Vorticity,

@@ -10,7 +10,7 @@
 //!                fluid_rotation ("vorticity" | "as-printed"): the sign of ω_f;
 //!                fluid_dilation ("none", the default | "affine"): the fluid's y-velocity
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
-//! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄)
+//! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄; default 0.03)
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
 //!                presheared_window, presheared_max_strain (the pre-shear runs until S2 and θ
 //!                stop drifting over the last window), presheared_strain (a fixed strain
@@ -35,7 +35,7 @@
 //! (Longer than ~600 lines because every section's fields, defaults and range checks sit
 //! together, so a key and its allowed range are read in one place.)
 
-use crate::core::params::{DragLaw, FluidDilation, FluidRotation, MAX_ASPECT_RATIO};
+use crate::core::params::{DEFAULT_SKIN, DragLaw, FluidDilation, FluidRotation, MAX_ASPECT_RATIO};
 use crate::core::preparation::{PackingSpec, PreshearStop, ScheduleOptions};
 use crate::core::{Drive, Integrator, ModelParams};
 use serde::{Deserialize, Serialize};
@@ -140,7 +140,7 @@ pub struct IntegratorSection {
 
 impl Default for IntegratorSection {
     fn default() -> Self {
-        IntegratorSection { method: Integrator::Heun, dt: 0.1, skin: 0.1 }
+        IntegratorSection { method: Integrator::Heun, dt: 0.1, skin: DEFAULT_SKIN }
     }
 }
 
