@@ -182,12 +182,12 @@ pub struct ModelParams {
 
 /// The default Verlet skin, 0.03 d̄ (0.1 until 2026-12-21). A numerical choice: the list holds
 /// the pairs in contact plus those within the skin, and is rebuilt once some boundary point may
-/// have moved half a skin. In the paper's scenes a particle moves ~10⁻⁵ d̄ per step (J = 0.1,
-/// δt = 0.1 t0), so even a 0.03 d̄ skin lasts ~10³ steps between rebuilds (a rebuild costs about
-/// as much as 6–10 steps), while the smaller list has 17 % fewer pairs for discs and 9 % fewer
-/// for ellipses: 8–12 % faster runs, preparation included (docs/BENCHMARKS.md, "Issue 13,
-/// fifteenth step"; observables compared in docs/validation/skin_ab). Scenes that move much
-/// faster per step (the viewer's) set a larger one.
+/// have moved half a skin. In the paper's scenes the fastest boundary point moves ~10⁻⁵ d̄ per
+/// step (J = 0.1, δt = 0.1 t0), so a 0.03 d̄ skin still lasts 10³–10⁴ steps between rebuilds
+/// (each costs about 5 steps), while the list has 18 % fewer pairs for discs and 9 % fewer for
+/// ellipses than at 0.1: 3–4 % fewer instructions per step (docs/BENCHMARKS.md, "Issue 13,
+/// fifteenth step"; the observables compared in docs/validation/skin_ab). Scenes that move
+/// much faster per step (the viewer's) set a larger one.
 pub const DEFAULT_SKIN: f64 = 0.03;
 
 impl Default for ModelParams {
