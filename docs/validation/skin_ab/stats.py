@@ -1,7 +1,7 @@
-"""Observables of the skin A/B (run.sh): means over accumulated strain 20–40 ± block error (10
-blocks) per run, then per skin and μp the mean over seeds ± its standard error, and the
-difference of the two skins in units of its standard error.
-usage: python3 stats.py OUTDIR"""
+"""Observables of an A/B of two sides (run.sh; run directories SIDE-muX-sY): means over
+accumulated strain 20–40 ± block error (10 blocks) per run, then per side and μp the mean over
+seeds ± its standard error, and the difference of the two sides in units of its standard error.
+usage: python3 stats.py OUTDIR [SIDE_A SIDE_B]  (default: the skin A/B's skin0.1 skin0.03)"""
 import csv
 import math
 import os
@@ -22,7 +22,7 @@ def block_mean(rows, k):
     return statistics.mean(v), statistics.stdev(blocks) / math.sqrt(nb)
 
 
-def main(out):
+def main(out, sides=("skin0.1", "skin0.03")):
     runs = {}
     print("run | " + " | ".join(k[1] for k in KEYS))
     print("|".join(["---"] * (len(KEYS) + 1)))
@@ -41,7 +41,7 @@ def main(out):
     print("|".join(["---"] * (len(KEYS) + 1)))
     for mu in sorted({m for m, _ in runs}, reverse=True):
         means = {}
-        for skin in ("skin0.1", "skin0.03"):
+        for skin in sides:
             vals = runs.get((mu, skin), [])
             if len(vals) < 2:
                 continue
@@ -51,9 +51,9 @@ def main(out):
                 f"{f % m} ± {f % e}" for (m, e), (_, _, f) in zip(means[skin], KEYS)))
         if len(means) == 2:
             z = [(b[0] - a[0]) / math.hypot(a[1], b[1]) if math.hypot(a[1], b[1]) > 0 else float("nan")
-                 for a, b in zip(means["skin0.1"], means["skin0.03"])]
+                 for a, b in zip(means[sides[0]], means[sides[1]])]
             print(f"{mu}, difference / its error | " + " | ".join(f"{x:+.1f}" for x in z))
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main(sys.argv[1], tuple(sys.argv[2:4]) if len(sys.argv) > 3 else ("skin0.1", "skin0.03"))
