@@ -37,7 +37,7 @@ def main(out, sides=("skin0.1", "skin0.03")):
         runs.setdefault((mu, skin), []).append([m for m, _ in stats])
         print(d + " | " + " | ".join(f"{f % m} ± {f % e}" for (m, e), (_, _, f) in zip(stats, KEYS)))
     print()
-    print("μp, skin (seeds) | " + " | ".join(k[1] for k in KEYS))
+    print("μp, side (seeds) | " + " | ".join(k[1] for k in KEYS))
     print("|".join(["---"] * (len(KEYS) + 1)))
     for mu in sorted({m for m, _ in runs}, reverse=True):
         means = {}
