@@ -24,7 +24,9 @@ use super::contact_law::{self, PairPass, SpringInput, StageBuffers};
 use super::error::CoreError;
 use super::geometry::Ellipse;
 use super::geometry::broad_phase::{CellList, PairList};
-use super::geometry::narrow_phase::{PairWarmStart, grown_apart_on_centre_line};
+use super::geometry::narrow_phase::{
+    PairWarmStart, grown_apart_on_centre_line, grown_apart_scaled,
+};
 use super::guards::{PassReport, StepFailure, StepFailureKind};
 use super::model::Model;
 use super::motion::{self, Advance, Mobility, ParticlePass, Scratch, body_of};
@@ -409,15 +411,19 @@ pub(super) fn rebuild(m: &mut Model, buf: &mut StepBuffers, counters: &mut StepC
     let mut new = PairList::default();
     buf.cells.build(&x, &y, &m.a, &m.group, lx, m.params.skin, &mut new);
     if !m.params.discs() {
-        // Ellipses: drop the pairs whose bodies grown by half the skin are apart on the centre
-        // line (about 45 % of the bounding-circle pairs of a dense packing at α = 3): they
-        // cannot touch before some boundary point has moved half a skin, which triggers the
-        // next rebuild (`motion::boundary_displacement2`).
+        // Ellipses: drop the pairs whose bodies grown by half the skin are apart, on the centre
+        // line (cheap; about 45 % of the bounding-circle pairs of a dense packing at α = 3 and
+        // s = 0.1) or else by Perram–Wertheim on bodies scaled to contain the grown ones (a
+        // further eighth of the list at s = 0.03, side-by-side pairs): they cannot touch before
+        // some boundary point has moved half a skin, which triggers the next rebuild
+        // (`motion::boundary_displacement2`).
         let margin = 0.5 * m.params.skin;
         let bodies = &buf.bodies;
         new.retain(m.n_total(), |i, j, shift| {
             let (bi, bj) = (&bodies[i], &bodies[j]);
-            !grown_apart_on_centre_line(bi, bj, bj.x + shift - bi.x, bj.y - bi.y, margin)
+            let (rx, ry) = (bj.x + shift - bi.x, bj.y - bi.y);
+            !(grown_apart_on_centre_line(bi, bj, rx, ry, margin)
+                || grown_apart_scaled(bi, bj, rx, ry, margin))
         });
     }
     // Carry warm starts and springs over by a merge join on (i, j).

@@ -844,6 +844,23 @@ pub fn grown_apart_on_centre_line(
     r2 > 0.0 && si + sj + 2.0 * margin * (1.0 + 1e-9) * r2.sqrt() <= r2
 }
 
+/// Whether ellipses i and j, each grown by `margin`, are apart by the Perram–Wertheim test: the
+/// second pruning test of the pair list, for the pairs that [`grown_apart_on_centre_line`]
+/// keeps (side by side, they overlap on the centre line without touching). An ellipse scaled
+/// about its centre by σ = 1 + margin/b contains its parallel body grown by `margin`: σ h(n) ≥
+/// h(n) + margin for every direction n, since h(n) ≥ b. So the two bodies scaled by
+/// σ = 1 + margin/min(b_i, b_j) contain both grown bodies, and they are apart when the
+/// Perram–Wertheim function of the scaled pair, which is F at r/σ (F is quadratic in r and
+/// scales as 1/σ² with the shape matrices), reaches 1 at some λ — a proof
+/// ([`perram_wertheim`] stops at the first such λ). σ is taken 10⁻⁹ larger so that rounding can
+/// only keep a pair.
+pub fn grown_apart_scaled(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, margin: f64) -> bool {
+    let sigma = (1.0 + margin / ei.b.min(ej.b)) * (1.0 + 1e-9);
+    let pw = perram_wertheim(ei, ej, rx / sigma, ry / sigma, 0.5);
+    // `value >= 1` also refuses a NaN, for which `overlap` reads false.
+    !pw.overlap && pw.value >= 1.0
+}
+
 /// Contact of two discs of radii r_i, r_j with r = r_j − r_i: δ = r_i + r_j − |r|, exact.
 #[inline]
 pub fn contact_discs(radius_i: f64, radius_j: f64, rx: f64, ry: f64) -> Option<ContactGeometry> {

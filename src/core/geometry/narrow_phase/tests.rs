@@ -270,3 +270,41 @@ fn coincident_centres_overlap_by_the_smallest_sum_of_supports() {
     let mtd = brute_force_mtd(&ei, &ej, 0.0, 0.0);
     assert!((g.overlap - mtd).abs() < 1e-9, "overlap {} against {mtd}", g.overlap);
 }
+
+/// The second pruning test proves what it claims: whenever `grown_apart_scaled` says two
+/// ellipses grown by `margin` are apart, their gap (the support-function distance, brute force)
+/// exceeds 2 margin; and it drops pairs the centre-line test keeps, which is what it is for.
+/// Fails if σ is built from the larger minor semi-axis (checked: some side-by-side pairs of
+/// unequal ellipses are then dropped closer than 2 margin).
+#[test]
+fn the_scaled_perram_wertheim_test_drops_only_pairs_farther_apart_than_the_margins() {
+    use crate::core::rng::Rng;
+    let mut rng = Rng::new(11);
+    let (mut dropped, mut beyond_centre_line) = (0, 0);
+    for _ in 0..3000 {
+        let body = |rng: &mut Rng| {
+            let a = rng.range(0.5, 1.2);
+            Ellipse::new(0.0, 0.0, a, a / rng.range(1.0, 4.0), rng.range(0.0, PI))
+        };
+        let (ei, ej) = (body(&mut rng), body(&mut rng));
+        let margin = rng.range(0.005, 0.1);
+        let phi = rng.range(0.0, 2.0 * PI);
+        // Centre distances from overlapping to well apart on the line of centres.
+        let d = rng.range(ei.b + ej.b, ei.a + ej.a + 4.0 * margin);
+        let (rx, ry) = (d * phi.cos(), d * phi.sin());
+        if !grown_apart_scaled(&ei, &ej, rx, ry, margin) {
+            continue;
+        }
+        dropped += 1;
+        let gap = -brute_force_mtd(&ei, &ej, rx, ry);
+        assert!(
+            gap > 2.0 * margin,
+            "gap {gap} ≤ 2 × margin {margin}: {ei:?} {ej:?} r ({rx}, {ry})"
+        );
+        if !grown_apart_on_centre_line(&ei, &ej, rx, ry, margin) {
+            beyond_centre_line += 1;
+        }
+    }
+    assert!(dropped > 300, "{dropped} pairs dropped");
+    assert!(beyond_centre_line > 50, "{beyond_centre_line} dropped that the centre line keeps");
+}
