@@ -227,6 +227,25 @@ fn a_pair_apart_at_its_last_lambda_is_what_the_solver_returns() {
     assert!(touching > 0, "{touching} of {near} touching");
 }
 
+/// Exactly touching (F(λ) = 1 with every operation exact: two unit circles two apart, λ = 1/2,
+/// and the same pair of axis-aligned 2:1 ellipses tip to tip, λ = 1/2): [`apart_at`] says apart,
+/// as [`perram_wertheim`]'s F ≥ 1 does; a strict comparison would send the pair to the solver.
+/// A hair closer, neither is apart.
+#[test]
+fn a_pair_exactly_touching_at_its_lambda_is_apart() {
+    for (a, b, dist) in [(1.0, 1.0, 2.0), (2.0, 1.0, 4.0)] {
+        let ei = Ellipse::new(0.0, 0.0, a, b, 0.0);
+        let ej = Ellipse::new(dist, 0.0, a, b, 0.0);
+        let c = PwCoefficients::of(&PwBody::of(&ei), &PwBody::of(&ej), dist, 0.0);
+        let (numerator, d) = c.numerator_and_determinant(0.5);
+        assert_eq!(numerator, d, "the case is exact: N = D at λ = 1/2 (a = {a}, b = {b})");
+        assert!(apart_at(&ei, &ej, dist, 0.0, 0.5), "touching pair not apart (a = {a})");
+        let closer = dist.next_down();
+        let ej = Ellipse::new(closer, 0.0, a, b, 0.0);
+        assert!(!apart_at(&ei, &ej, closer, 0.0, 0.5), "overlapping pair apart (a = {a})");
+    }
+}
+
 /// The lemma behind [`apart_at`]'s test without a division: for a finite D > 0, fl(N/D) ≥ 1
 /// exactly when N ≥ D, checked where it could fail, at N one ulp either side of D, over D across
 /// many binades (powers of two among them, where the gap below D is half the gap above), and at
