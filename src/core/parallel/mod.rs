@@ -113,29 +113,63 @@ where
             // item's result is the same however the items are cut).
             return Some(body(0, len));
         };
-        // Thread t's range in CHUNKS pieces; each thread does its own range's pieces first
-        // (the same items in every pass), then any piece another thread has not taken (one the
-        // system is not running, or slow), so no thread waits for one that does not come.
-        let chunks = threads * CHUNKS;
-        let next: Vec<AtomicUsize> = (0..threads).map(|t| AtomicUsize::new(t * CHUNKS)).collect();
-        let results: Vec<Mutex<Option<R>>> = (0..chunks).map(|_| Mutex::new(None)).collect();
-        team.run(&|t| {
-            for owner in (0..threads).map(|k| (t + k) % threads) {
-                loop {
-                    let c = next[owner].fetch_add(1, Ordering::Relaxed);
-                    if c >= (owner + 1) * CHUNKS {
-                        break;
-                    }
-                    let r = body(c * len / chunks, (c + 1) * len / chunks);
-                    *results[c].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
-                }
-            }
-        });
-        results
-            .into_iter()
-            .filter_map(|r| r.into_inner().unwrap_or_else(PoisonError::into_inner))
-            .reduce(reduce)
+        // The pieces' counters and results live on the stack for teams up to STACK_TEAM threads
+        // (no allocation per pass), else on the heap.
+        if threads <= STACK_TEAM {
+            let next: [AtomicUsize; STACK_TEAM] =
+                std::array::from_fn(|t| AtomicUsize::new(t * CHUNKS));
+            let results: [Mutex<Option<R>>; STACK_TEAM * CHUNKS] =
+                std::array::from_fn(|_| Mutex::new(None));
+            run_pieces(team, len, &next[..threads], &results[..threads * CHUNKS], &body, reduce)
+        } else {
+            let next: Vec<AtomicUsize> =
+                (0..threads).map(|t| AtomicUsize::new(t * CHUNKS)).collect();
+            let results: Vec<Mutex<Option<R>>> =
+                (0..threads * CHUNKS).map(|_| Mutex::new(None)).collect();
+            run_pieces(team, len, &next, &results, &body, reduce)
+        }
     })
+}
+
+/// Teams up to this size keep a pass's bookkeeping on the stack.
+const STACK_TEAM: usize = 8;
+
+/// One pass of `len` items on `team`, cut into `results.len()` pieces, `CHUNKS` per thread, with
+/// `next[t]` the next piece of thread t's range (starting at t × CHUNKS).
+fn run_pieces<R, F, G>(
+    team: &mut team::Team,
+    len: usize,
+    next: &[AtomicUsize],
+    results: &[Mutex<Option<R>>],
+    body: &F,
+    reduce: G,
+) -> Option<R>
+where
+    R: Send,
+    F: Fn(usize, usize) -> R + Sync,
+    G: Fn(R, R) -> R,
+{
+    let threads = next.len();
+    let chunks = results.len();
+    // Thread t's range in CHUNKS pieces; each thread does its own range's pieces first (the
+    // same items in every pass), then any piece another thread has not taken (one the system is
+    // not running, or slow), so no thread waits for one that does not come.
+    team.run(&|t| {
+        for owner in (0..threads).map(|k| (t + k) % threads) {
+            loop {
+                let c = next[owner].fetch_add(1, Ordering::Relaxed);
+                if c >= (owner + 1) * CHUNKS {
+                    break;
+                }
+                let r = body(c * len / chunks, (c + 1) * len / chunks);
+                *results[c].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
+            }
+        }
+    });
+    results
+        .iter()
+        .filter_map(|r| r.lock().unwrap_or_else(PoisonError::into_inner).take())
+        .reduce(reduce)
 }
 
 /// Process `data` by contiguous ranges; `f(base, range)` gets the index of the range's first item.
@@ -200,7 +234,8 @@ mod tests {
     #[test]
     fn ranges_cover_every_item_once_for_any_thread_count() {
         set_oversubscription(true);
-        for threads in [1, 2, 3, 4] {
+        // 9 and 12: teams beyond STACK_TEAM keep their bookkeeping on the heap.
+        for threads in [1, 2, 3, 4, 9, 12] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             for len in [0, 1, 255, 512, 1000, 4097] {
                 let mut v = vec![0u32; len];
