@@ -55,7 +55,8 @@ pub struct Panel {
     pub log_y: bool,
     /// The lines.
     pub series: Vec<Series>,
-    /// Put the legend in the upper right corner (default: lower left).
+    /// Prefer the upper right corner for the legend (default: lower left); it goes to another
+    /// corner where it hides fewer of the drawn points.
     pub legend_upper_right: bool,
 }
 
@@ -205,11 +206,17 @@ where
         }
     }
     if panel.series.iter().any(|s| !s.label.is_empty()) {
-        let position = if panel.legend_upper_right {
-            SeriesLabelPosition::UpperRight
-        } else {
-            SeriesLabelPosition::LowerLeft
-        };
+        let pixels: Vec<(i32, i32, u32)> = panel
+            .series
+            .iter()
+            .flat_map(|s| drawn_points(panel, s))
+            .map(|(p, weight)| {
+                let (px, py) = chart.backend_coord(&p);
+                (px, py, weight)
+            })
+            .collect();
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        let position = legend_corner(panel, (xs.start, xs.end, ys.start, ys.end), &pixels);
         chart
             .configure_series_labels()
             .position(position)
@@ -220,6 +227,75 @@ where
             .map_err(|e| err(e.to_string()))?;
     }
     Ok(())
+}
+
+/// The points of a series as drawn (with the line's course sampled between them), each with a
+/// weight for the legend's placement: a marker or error bar hides data, a line only its course.
+fn drawn_points(panel: &Panel, s: &Series) -> Vec<((f64, f64), u32)> {
+    let ok = |(a, b): (f64, f64)| {
+        a.is_finite() && b.is_finite() && (!panel.log_x || a > 0.0) && (!panel.log_y || b > 0.0)
+    };
+    let points: Vec<(f64, f64)> =
+        s.x.iter().zip(&s.y).map(|(a, b)| (*a, *b)).filter(|&p| ok(p)).collect();
+    let marked = if s.markers || s.lower_bound { LEGEND_MARKER_WEIGHT } else { 1 };
+    let mut out: Vec<((f64, f64), u32)> = points.iter().map(|&p| (p, marked)).collect();
+    if !s.lower_bound {
+        // Between points, in the axes' own scale (geometric on a log axis).
+        let mix = |a: f64, b: f64, t: f64, log: bool| {
+            if log { a * (b / a).powf(t) } else { a + (b - a) * t }
+        };
+        for w in points.windows(2) {
+            for k in 1..LEGEND_LINE_SAMPLES {
+                let t = k as f64 / LEGEND_LINE_SAMPLES as f64;
+                let p = (mix(w[0].0, w[1].0, t, panel.log_x), mix(w[0].1, w[1].1, t, panel.log_y));
+                out.push((p, 1));
+            }
+        }
+    }
+    out
+}
+
+/// Weight of a marker against a sample of a line when the legend is placed.
+const LEGEND_MARKER_WEIGHT: u32 = 5;
+/// Samples per line segment when the legend is placed.
+const LEGEND_LINE_SAMPLES: usize = 8;
+
+/// The corner whose legend box hides the fewest drawn points (`pixels`: backend pixels with
+/// weights; `area`: the plotting area's x0, x1, y0, y1), the panel's preferred corner first
+/// ([`Panel::legend_upper_right`]) so that it wins ties. The box size is estimated from the
+/// labels at the legend's 14 px font.
+fn legend_corner(
+    panel: &Panel,
+    (x0, x1, y0, y1): (i32, i32, i32, i32),
+    pixels: &[(i32, i32, u32)],
+) -> SeriesLabelPosition {
+    let labels: Vec<&str> =
+        panel.series.iter().map(|s| s.label.as_str()).filter(|l| !l.is_empty()).collect();
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0) as i32;
+    // About 8 px per character at 14 px, the sample line and margins; 19 px per row.
+    let (w, h) = (longest * 8 + 50, labels.len() as i32 * 19 + 14);
+    let inside = |(bx0, by0): (i32, i32)| {
+        pixels
+            .iter()
+            .filter(|(x, y, _)| *x >= bx0 && *x <= bx0 + w && *y >= by0 && *y <= by0 + h)
+            .map(|p| p.2)
+            .sum::<u32>()
+    };
+    let (left, right, top, bottom) = (x0, x1 - w, y0, y1 - h);
+    let mut corners = vec![
+        (SeriesLabelPosition::UpperRight, (right, top)),
+        (SeriesLabelPosition::LowerLeft, (left, bottom)),
+        (SeriesLabelPosition::UpperLeft, (left, top)),
+        (SeriesLabelPosition::LowerRight, (right, bottom)),
+    ];
+    if !panel.legend_upper_right {
+        corners.swap(0, 1);
+    }
+    // `min_by_key` keeps the first of equal keys: the preference.
+    corners
+        .into_iter()
+        .min_by_key(|(_, at)| inside(*at))
+        .map_or(SeriesLabelPosition::LowerLeft, |(p, _)| p)
 }
 
 fn draw<DB: DrawingBackend>(
@@ -288,7 +364,33 @@ fn marker_style(colour: RGBColor, open: bool) -> (ShapeStyle, i32) {
 
 #[cfg(test)]
 mod tests {
-    use super::tick_label;
+    use super::{Panel, Series, SeriesLabelPosition, legend_corner, tick_label};
+
+    #[test]
+    fn the_legend_goes_where_it_hides_the_fewest_points() {
+        let series = |label: &str| Series { label: label.into(), ..Default::default() };
+        let panel = Panel {
+            series: vec![series("γ0 = 0.01 (pre-sheared)"), series("steady shear")],
+            legend_upper_right: true,
+            ..Default::default()
+        };
+        let area = (0, 600, 0, 400);
+        // Nothing drawn: the preferred corner.
+        assert!(matches!(legend_corner(&panel, area, &[]), SeriesLabelPosition::UpperRight));
+        let lower_left = Panel { legend_upper_right: false, ..panel.clone() };
+        assert!(matches!(legend_corner(&lower_left, area, &[]), SeriesLabelPosition::LowerLeft));
+        // Markers in the upper right (pixel y grows downwards): the legend leaves it, to the
+        // first free corner in the order of preference.
+        let upper_right: Vec<(i32, i32, u32)> = (0..10).map(|k| (560 - k, 20 + k, 5)).collect();
+        assert!(matches!(
+            legend_corner(&panel, area, &upper_right),
+            SeriesLabelPosition::LowerLeft
+        ));
+        // Points everywhere but the lower right.
+        let mut spread = upper_right.clone();
+        spread.extend([(20, 380, 1), (20, 20, 1)]);
+        assert!(matches!(legend_corner(&panel, area, &spread), SeriesLabelPosition::LowerRight));
+    }
 
     #[test]
     fn tick_labels_are_short() {
