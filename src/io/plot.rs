@@ -230,7 +230,8 @@ where
 }
 
 /// The points of a series as drawn (with the line's course sampled between them), each with a
-/// weight for the legend's placement: a marker or error bar hides data, a line only its course.
+/// weight for the legend's placement: a marker hides a data point, a line only its course (error
+/// bars are not counted).
 fn drawn_points(panel: &Panel, s: &Series) -> Vec<((f64, f64), u32)> {
     let ok = |(a, b): (f64, f64)| {
         a.is_finite() && b.is_finite() && (!panel.log_x || a > 0.0) && (!panel.log_y || b > 0.0)
