@@ -95,17 +95,19 @@ pub struct StageBuffers {
     pub warm: Vec<PairWarmStart>,
     /// The second stage's copy of the first stage's capped spring ξ0 and slip rate v_t0, for
     /// the pairs in contact at both stages (the predictor ξ* = ξ0 + δt v_t0 computes them): the
-    /// commit reads them here instead of the first stage's contact and velocities again.
+    /// commit reads them here instead of the first stage's contact and velocities again. Empty
+    /// in the buffers of any other pass (frictionless scenes, the first stage).
     pub start: Vec<[f64; 2]>,
 }
 
 impl StageBuffers {
-    /// Size the buffers for `n` pairs.
-    pub fn resize(&mut self, n: usize) {
+    /// Size the buffers for `n` pairs; [`StageBuffers::start`] only if `with_start` (a pass
+    /// with [`SpringInput::Predicted`], the only one that writes it), else empty.
+    pub fn resize(&mut self, n: usize, with_start: bool) {
         self.force.resize(n, NO_FORCE);
         self.contact.resize(n, PairContact::default());
         self.warm.resize(n, PairWarmStart::COLD);
-        self.start.resize(n, [0.0; 2]);
+        self.start.resize(if with_start { n } else { 0 }, [0.0; 2]);
     }
 }
 
@@ -278,7 +280,7 @@ pub fn contact_age(overlap: f64, approach_rate: f64, dt: f64) -> f64 {
 impl PairPass<'_> {
     /// Evaluate all pairs into `out`, choosing the shape and the friction law.
     pub fn run(&self, discs: bool, out: &mut StageBuffers) -> PassReport {
-        out.resize(self.pairs.len());
+        out.resize(self.pairs.len(), matches!(self.springs, SpringInput::Predicted { .. }));
         match (discs, &self.springs) {
             (true, SpringInput::None) => self.run_as::<Discs, NO_SPRINGS>(out),
             (true, SpringInput::State(_)) => self.run_as::<Discs, STATE_SPRINGS>(out),

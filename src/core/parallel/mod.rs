@@ -187,7 +187,8 @@ where
     split(len, |lo, hi| f(lo, unsafe { a.range(lo, hi) }), reduce)
 }
 
-/// The same over four slices of equal length, split alike.
+/// The same over four slices of equal length, split alike; the fourth may be empty, and each
+/// range then gets an empty slice of it.
 pub fn map_reduce4<A, B, C, D, R, F, G>(
     a: &mut [A],
     b: &mut [B],
@@ -206,13 +207,18 @@ where
     G: Fn(R, R) -> R,
 {
     let len = a.len();
-    assert!(b.len() == len && c.len() == len && d.len() == len, "slices of different lengths");
+    let d_empty = d.is_empty();
+    assert!(
+        b.len() == len && c.len() == len && (d_empty || d.len() == len),
+        "slices of different lengths"
+    );
     let (a, b, c, d) = (Shared::new(a), Shared::new(b), Shared::new(c), Shared::new(d));
     // Safety: disjoint ranges of four distinct slices.
     split(
         len,
         |lo, hi| unsafe {
-            f(lo, a.range(lo, hi), b.range(lo, hi), c.range(lo, hi), d.range(lo, hi))
+            let d = if d_empty { &mut [] } else { d.range(lo, hi) };
+            f(lo, a.range(lo, hi), b.range(lo, hi), c.range(lo, hi), d)
         },
         reduce,
     )
