@@ -139,17 +139,7 @@ where
         .map_err(|e| err(e.to_string()))?;
     for s in &panel.series {
         let colour = RGBColor(s.colour.0, s.colour.1, s.colour.2);
-        let points: Vec<(f64, f64)> =
-            s.x.iter()
-                .zip(&s.y)
-                .filter(|(a, b)| {
-                    a.is_finite()
-                        && b.is_finite()
-                        && (!panel.log_x || **a > 0.0)
-                        && (!panel.log_y || **b > 0.0)
-                })
-                .map(|(a, b)| (*a, *b))
-                .collect();
+        let points = plotted_points(panel, s);
         let style = ShapeStyle::from(&colour).stroke_width(if s.markers { 2 } else { 1 });
         if s.lower_bound {
             let (_, radius) = marker_style(colour, true);
@@ -229,15 +219,22 @@ where
     Ok(())
 }
 
+/// The points of a series that can be drawn: finite, and positive on a log axis.
+fn plotted_points(panel: &Panel, s: &Series) -> Vec<(f64, f64)> {
+    s.x.iter()
+        .zip(&s.y)
+        .map(|(a, b)| (*a, *b))
+        .filter(|&(a, b)| {
+            a.is_finite() && b.is_finite() && (!panel.log_x || a > 0.0) && (!panel.log_y || b > 0.0)
+        })
+        .collect()
+}
+
 /// The points of a series as drawn (with the line's course sampled between them), each with a
 /// weight for the legend's placement: a marker hides a data point, a line only its course (error
 /// bars are not counted).
 fn drawn_points(panel: &Panel, s: &Series) -> Vec<((f64, f64), u32)> {
-    let ok = |(a, b): (f64, f64)| {
-        a.is_finite() && b.is_finite() && (!panel.log_x || a > 0.0) && (!panel.log_y || b > 0.0)
-    };
-    let points: Vec<(f64, f64)> =
-        s.x.iter().zip(&s.y).map(|(a, b)| (*a, *b)).filter(|&p| ok(p)).collect();
+    let points = plotted_points(panel, s);
     let marked = if s.markers || s.lower_bound { LEGEND_MARKER_WEIGHT } else { 1 };
     let mut out: Vec<((f64, f64), u32)> = points.iter().map(|&p| (p, marked)).collect();
     if !s.lower_bound {

@@ -238,6 +238,34 @@ mod tests {
     use super::*;
 
     #[test]
+    fn map_reduce4_hands_an_empty_fourth_slice_to_every_range() {
+        set_oversubscription(true);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+        let (mut a, mut b, mut c) = (vec![0u32; 4097], vec![0u32; 4097], vec![0u32; 4097]);
+        let mut d: Vec<u32> = Vec::new();
+        let (items, ranges) = pool.install(|| {
+            map_reduce4(
+                &mut a,
+                &mut b,
+                &mut c,
+                &mut d,
+                |base, a, b, c, d| {
+                    assert!(d.is_empty() && a.len() == b.len() && b.len() == c.len());
+                    for (k, x) in a.iter_mut().enumerate() {
+                        *x = (base + k) as u32;
+                    }
+                    (a.len(), 1)
+                },
+                |x, y| (x.0 + y.0, x.1 + y.1),
+            )
+            .unwrap()
+        });
+        assert_eq!(items, 4097);
+        assert!(ranges > 1, "split into {ranges} ranges");
+        assert!(a.iter().enumerate().all(|(k, &x)| x == k as u32));
+    }
+
+    #[test]
     fn ranges_cover_every_item_once_for_any_thread_count() {
         set_oversubscription(true);
         // 9 and 12: teams beyond STACK_TEAM keep their bookkeeping on the heap.
