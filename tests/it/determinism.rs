@@ -3,7 +3,7 @@
 //! uninterrupted run; and measuring between steps changes nothing.
 
 use crate::common::*;
-use arrest::core::{Drive, LiveChange, System, SystemState};
+use arrest::core::{Drive, Integrator, LiveChange, System, SystemState};
 use arrest::io::state_file::{self, StateFile};
 
 fn bits(s: &SystemState) -> Vec<u64> {
@@ -89,6 +89,29 @@ fn save_load_continue_is_bit_identical() {
     assert!(straight.counters().rebuilds >= 2);
     assert_eq!(bits(&resumed.to_state()), bits(&straight.to_state()));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_state_taken_right_after_a_step_continues_bit_identically() {
+    // A state taken right after a step (no evaluation in between, unlike the round trip above)
+    // holds everything the next step reads, in either integrator: the springs committed at the
+    // step's end and the last stage's warm starts.
+    for integrator in [Integrator::Heun, Integrator::Euler] {
+        let mut start = sheared(3.0);
+        let mut p = start.params().clone();
+        p.integrator = integrator;
+        start.set_params(p).unwrap();
+        let mut straight = start.clone();
+        straight.run(400).unwrap();
+        let mut first = start;
+        first.run(200).unwrap();
+        let mut resumed = System::from_state(first.to_state()).unwrap();
+        resumed.run(200).unwrap();
+        assert!(straight.counters().rebuilds >= 1, "{integrator:?}");
+        let state = straight.to_state();
+        assert!(state.springs.iter().filter(|x| **x != 0.0).count() > 50, "{integrator:?}");
+        assert_eq!(bits(&resumed.to_state()), bits(&state), "{integrator:?}");
+    }
 }
 
 #[test]
