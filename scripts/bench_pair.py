@@ -33,7 +33,6 @@ The two packing caches (.arrest-cache-core0 and -core1) are in the working direc
 """
 import argparse
 import atexit
-import json
 import re
 import shutil
 import statistics
@@ -41,6 +40,9 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+# The bench's command line and its JSON, written once (scripts/bench_scaling.py).
+from bench_scaling import bench_command, parse_throughput
 
 LAMMPS_INPUT = Path(__file__).resolve().parents[2] / "shared/bench/lammps/in.discs2d"
 # LAMMPS writes its compressed packing (discs_phi0.84.data) into its working directory: a
@@ -50,13 +52,12 @@ atexit.register(shutil.rmtree, LAMMPS_DIR, ignore_errors=True)
 
 
 def command(what, core, bench_args, cache_dir, lammps_steps=100000):
-    pin = ["taskset", "-c", str(core)]
     if what == "lammps":
-        return pin + ["lmp", "-in", str(LAMMPS_INPUT), "-var", "nsteps", str(lammps_steps),
-                      "-log", "none"]
+        return ["taskset", "-c", str(core), "lmp", "-in", str(LAMMPS_INPUT), "-var", "nsteps",
+                str(lammps_steps), "-log", "none"]
     # Each core its own packing cache, so that two runs never write one file.
     cache = str(Path(cache_dir) / f".arrest-cache-core{core}")
-    return pin + [what, "bench", "--threads", "1", "--cache", cache] + bench_args
+    return bench_command(what, 1, cache, bench_args, [core])
 
 
 def throughput(what, out, lammps_steps=100000):
@@ -64,7 +65,7 @@ def throughput(what, out, lammps_steps=100000):
     if what == "lammps":
         loop = float(re.findall(r"Loop time of ([0-9.]+)", out)[-1])
         return 1024 * lammps_steps / loop / 1e6
-    return json.loads(out.strip().splitlines()[-1])["particle_steps_per_sec"] / 1e6
+    return parse_throughput(out)
 
 
 def main():

@@ -1,5 +1,5 @@
 //! The simulated system (docs/MODEL.md, "Walls and drive", "Fluid and motion"): construction,
-//! reading and the setters. The step is in [`pipeline`](super::pipeline), its checks in
+//! reading and the setters. The step is in [`pipeline`], its checks in
 //! [`guards`](super::guards), the read-only view measurements take in
 //! [`evaluated`](super::evaluated), the plain state types in [`state`](super::state).
 //!
@@ -431,7 +431,7 @@ impl System {
 
     // ----- stepping --------------------------------------------------------------------------
 
-    /// Advance one time step (docs: [`pipeline`](super::pipeline)). If the step produced a
+    /// Advance one time step (docs: [`pipeline`]). If the step produced a
     /// non-finite value or tripped a guard (see [`System::set_guards`]), it is undone — the
     /// system stays at the state the step started from, which is finite — and the error
     /// ([`StepFailure`](super::StepFailure)) names the step, the particle or pair, and the

@@ -2,7 +2,7 @@
 //! ([`CycleRow`]) and `halfcycles.csv` ([`HalfCycleRow`]) — each built from what the driver
 //! produces (a [`Sample`], a [`CycleRecord`]). The column list is the struct: the CSV header,
 //! the cells of a row and the read-back by column name (`--resume`) are all generated from it
-//! by [`row_type!`], so a column is added or renamed in one place.
+//! by `row_type!` (below), so a column is added or renamed in one place.
 
 use super::sampler::CycleRecord;
 use crate::measure::cycle::CycleSample;

@@ -10,7 +10,7 @@
 //!                fluid_rotation ("vorticity" | "as-printed"): the sign of ω_f;
 //!                fluid_dilation ("none", the default | "affine"): the fluid's y-velocity
 //! [contact]      stiffness (k_n/P), tangential_ratio (k_t/k_n)
-//! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄; default 0.03)
+//! [integrator]   method ("heun" | "euler"), dt (δt/t0), skin (d̄; default [`DEFAULT_SKIN`])
 //! [preparation]  kind ("random" | "presheared" | "load"), presheared_viscous_number,
 //!                presheared_window, presheared_max_strain (the pre-shear runs until S2 and θ
 //!                stop drifting over the last window), presheared_strain (a fixed strain

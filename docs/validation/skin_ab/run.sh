@@ -12,6 +12,7 @@ one() {
     --set seed=$3 --set particles.friction=$2 --set measure.steady_after=20 \
     --set integrator.skin=$1 --out $d > $d.log 2>&1
 }
+# The committed results (results.md) stopped after seed 2: frictionless seeds 2 and 3 not run.
 for seed in 1 2 3; do for mu in 0.4 0; do
   one 0.1 $mu $seed 0 &
   one 0.03 $mu $seed 1

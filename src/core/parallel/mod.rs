@@ -113,26 +113,44 @@ where
             // item's result is the same however the items are cut).
             return Some(body(0, len));
         };
-        // The pieces' counters and results live on the stack for teams up to STACK_TEAM threads
+        // The pieces' counters and results: on the stack for teams up to STACK_TEAM threads
         // (no allocation per pass), else on the heap.
-        if threads <= STACK_TEAM {
-            let next: [AtomicUsize; STACK_TEAM] =
-                std::array::from_fn(|t| AtomicUsize::new(t * CHUNKS));
-            let results: [Mutex<Option<R>>; STACK_TEAM * CHUNKS] =
-                std::array::from_fn(|_| Mutex::new(None));
-            run_pieces(team, len, &next[..threads], &results[..threads * CHUNKS], &body, reduce)
-        } else {
-            let next: Vec<AtomicUsize> =
-                (0..threads).map(|t| AtomicUsize::new(t * CHUNKS)).collect();
-            let results: Vec<Mutex<Option<R>>> =
-                (0..threads * CHUNKS).map(|_| Mutex::new(None)).collect();
-            run_pieces(team, len, &next, &results, &body, reduce)
-        }
+        let next = Slots::<_, STACK_TEAM>::new(threads, |t| AtomicUsize::new(t * CHUNKS));
+        let results =
+            Slots::<_, { STACK_TEAM * CHUNKS }>::new(threads * CHUNKS, |_| Mutex::new(None));
+        run_pieces(team, len, &next, &results, &body, reduce)
     })
 }
 
 /// Teams up to this size keep a pass's bookkeeping on the stack.
 const STACK_TEAM: usize = 8;
+
+/// `len` values made by `f(index)`: in an array of `N` on the stack when they fit (its spare
+/// entries made too, and never read), else in a vector.
+enum Slots<T, const N: usize> {
+    Stack([T; N], usize),
+    Heap(Vec<T>),
+}
+
+impl<T, const N: usize> Slots<T, N> {
+    fn new(len: usize, f: impl FnMut(usize) -> T) -> Self {
+        if len <= N {
+            Slots::Stack(std::array::from_fn(f), len)
+        } else {
+            Slots::Heap((0..len).map(f).collect())
+        }
+    }
+}
+
+impl<T, const N: usize> std::ops::Deref for Slots<T, N> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        match self {
+            Slots::Stack(values, len) => &values[..*len],
+            Slots::Heap(values) => values,
+        }
+    }
+}
 
 /// One pass of `len` items on `team`, cut into `results.len()` pieces, `CHUNKS` per thread, with
 /// `next[t]` the next piece of thread t's range (starting at t × CHUNKS).
@@ -236,6 +254,17 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slots_hold_exactly_len_values_on_the_stack_or_the_heap() {
+        let stack = Slots::<usize, 4>::new(3, |i| 10 * i);
+        assert!(matches!(stack, Slots::Stack(..)));
+        assert_eq!(&*stack, &[0, 10, 20]);
+        let heap = Slots::<usize, 4>::new(6, |i| 10 * i);
+        assert!(matches!(heap, Slots::Heap(..)));
+        assert_eq!(&*heap, &[0, 10, 20, 30, 40, 50]);
+        assert!(Slots::<usize, 4>::new(0, |i| i).is_empty());
+    }
 
     #[test]
     fn map_reduce4_hands_an_empty_fourth_slice_to_every_range() {

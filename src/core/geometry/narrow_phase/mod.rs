@@ -7,7 +7,7 @@
 //!
 //! Method, for ellipses:
 //! 1. A cheap separating-axis rejection on the centre line.
-//! 2. Perram–Wertheim detection: maximise F(λ) = λ(1−λ) rᵀ[(1−λ)M_i + λM_j]⁻¹ r over λ ∈ [0,1]
+//! 2. Perram–Wertheim detection: maximise F(λ) = λ(1−λ) rᵀ[(1−λ)M_i + λM_j]⁻¹ r over λ ∈ \[0, 1\]
 //!    by safeguarded Newton on ln F (concave), warm-started from the pair's last λ. Any λ with
 //!    F(λ) ≥ 1 proves separation, so most non-touching pairs stop after one evaluation; the pair
 //!    overlaps iff max F < 1. The maximiser gives the first normal ∝ [(1−λ)M_i + λM_j]⁻¹ r.
