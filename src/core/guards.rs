@@ -92,10 +92,12 @@ pub enum StepFailureKind {
     /// The top wall's position became non-finite.
     #[error("top wall: non-finite position")]
     NonFiniteWall,
-    /// A non-finite value was reported that no particle's position, force or velocity and not
-    /// the top wall holds (the pair pass itself does not test its forces: they reach those).
-    #[error("non-finite contact force")]
-    NonFiniteContact,
+    /// A pass reported a non-finite value that the check found in no particle's position,
+    /// force or velocity and not in the top wall. The passes report only what those hold (the
+    /// pair pass does not test its forces: a non-finite one reaches a velocity or the wall), so
+    /// this is a defect of the core, reported rather than hidden.
+    #[error("a non-finite value was reported but not found (an internal inconsistency)")]
+    NonFiniteUnlocated,
     /// A contact overlapped beyond the guard's limit.
     #[error(
         "particles {i} and {j} overlap by δn/d = {ratio:.4} (d = b_i + b_j), above the limit {limit}"

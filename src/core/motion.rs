@@ -264,12 +264,18 @@ impl ParticlePass<'_> {
             };
             let start = |l: usize| if from_saved { scratch[o + l].pose0 } else { pose[o + l] };
             let p0: [Pose; LANES] = std::array::from_fn(start);
-            let step = dt * v.2;
-            let (e_c, e_s) = (load(&|l| p0[l].cos), load(&|l| p0[l].sin));
-            let (cos, sin) = if turn { rotate_unit_x4(e_c, e_s, step) } else { (e_c, e_s) };
-            let x = load(&|l| p0[l].x) + dt * v.0;
-            let y = load(&|l| p0[l].y) + dt * v.1;
-            let theta = load(&|l| p0[l].theta) + step;
+            let Coords { x, y, theta, cos, sin } = advance(
+                Coords {
+                    x: load(&|l| p0[l].x),
+                    y: load(&|l| p0[l].y),
+                    theta: load(&|l| p0[l].theta),
+                    cos: load(&|l| p0[l].cos),
+                    sin: load(&|l| p0[l].sin),
+                },
+                v,
+                dt,
+                turn,
+            );
             for l in 0..LANES {
                 pose[o + l] =
                     Pose { x: x.0[l], y: y.0[l], theta: theta.0[l], cos: cos.0[l], sin: sin.0[l] };
@@ -376,16 +382,12 @@ impl ParticlePass<'_> {
             Advance::None => return,
             Advance::Predictor | Advance::Euler => {
                 scratch[off].pose0 = q;
-                advance(&q, &v, dt, turn)
+                advance_pose(&q, (ux, uy, omega), dt, turn)
             }
             Advance::Corrector => {
                 let v0 = self.vel0[p];
-                let mean = Dof {
-                    x: 0.5 * (v0.x + v.x),
-                    y: 0.5 * (v0.y + v.y),
-                    theta: 0.5 * (v0.theta + v.theta),
-                };
-                advance(&scratch[off].pose0, &mean, dt, turn)
+                let mean = (0.5 * (v0.x + v.x), 0.5 * (v0.y + v.y), 0.5 * (v0.theta + v.theta));
+                advance_pose(&scratch[off].pose0, mean, dt, turn)
             }
         };
         pose[off] = next;
@@ -431,11 +433,61 @@ pub fn boundary_displacement2<T: Lane>(moved: T, turned: T, a: T, disc: bool) ->
     }
 }
 
-/// Pose q moved by velocity v over dt: x += dt u, θ += dt ω, and e turned by dt ω (not for
-/// discs, whose direction is irrelevant; it is re-derived from θ at the next rebuild).
+/// A pose's coordinates: centre, angle and direction e = (cos θ, sin θ), of one particle (`f64`)
+/// or of a lane of them ([`F4`]).
+#[derive(Clone, Copy)]
+struct Coords<T> {
+    x: T,
+    y: T,
+    theta: T,
+    cos: T,
+    sin: T,
+}
+
+/// Turning a unit vector by an angle: [`rotate_unit`] for one particle, [`rotate_unit_x4`] (the
+/// same bit for bit in each lane) for a lane of them.
+trait Turn: Lane {
+    fn rotate_unit(ux: Self, uy: Self, angle: Self) -> (Self, Self);
+}
+
+impl Turn for f64 {
+    #[inline(always)]
+    fn rotate_unit(ux: f64, uy: f64, angle: f64) -> (f64, f64) {
+        rotate_unit(ux, uy, angle)
+    }
+}
+
+impl Turn for F4 {
+    #[inline(always)]
+    fn rotate_unit(ux: F4, uy: F4, angle: F4) -> (F4, F4) {
+        rotate_unit_x4(ux, uy, angle)
+    }
+}
+
+/// Coordinates q moved by velocity (u_x, u_y, ω) over dt — the one update of every integrator
+/// stage (the corrector passes the mean of its two velocities): x += dt u, θ += dt ω, and e
+/// turned by dt ω (not for discs, whose direction is irrelevant; it is re-derived from θ at the
+/// next rebuild).
+#[inline(always)]
+fn advance<T: Turn>(
+    q: Coords<T>,
+    (ux, uy, omega): (T, T, T),
+    dt: f64,
+    turn_direction: bool,
+) -> Coords<T>
+where
+    f64: Mul<T, Output = T>,
+{
+    let turn = dt * omega;
+    let (cos, sin) =
+        if turn_direction { T::rotate_unit(q.cos, q.sin, turn) } else { (q.cos, q.sin) };
+    Coords { x: q.x + dt * ux, y: q.y + dt * uy, theta: q.theta + turn, cos, sin }
+}
+
+/// [`advance`] of one particle's pose.
 #[inline]
-fn advance(q: &Pose, v: &Dof, dt: f64, turn_direction: bool) -> Pose {
-    let turn = dt * v.theta;
-    let (cos, sin) = if turn_direction { rotate_unit(q.cos, q.sin, turn) } else { (q.cos, q.sin) };
-    Pose { x: q.x + dt * v.x, y: q.y + dt * v.y, theta: q.theta + turn, cos, sin }
+fn advance_pose(q: &Pose, v: (f64, f64, f64), dt: f64, turn_direction: bool) -> Pose {
+    let c = Coords { x: q.x, y: q.y, theta: q.theta, cos: q.cos, sin: q.sin };
+    let Coords { x, y, theta, cos, sin } = advance(c, v, dt, turn_direction);
+    Pose { x, y, theta, cos, sin }
 }

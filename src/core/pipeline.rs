@@ -483,7 +483,7 @@ fn check_step(
         if m.walls.is_some_and(|w| !w.top_y.is_finite()) {
             return Some(StepFailureKind::NonFiniteWall);
         }
-        return Some(StepFailureKind::NonFiniteContact);
+        return Some(StepFailureKind::NonFiniteUnlocated);
     }
     if let Some(limit) = m.guards.max_overlap_ratio
         && report.max_overlap_ratio > limit
