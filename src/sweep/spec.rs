@@ -35,9 +35,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Particle-steps per second per thread assumed for wall-time estimates when the spec gives
-/// none: the frictional α = 3 ellipses of `arrest bench` on one thread of a 2-core Xeon
-/// (docs/BENCHMARKS.md), rounded down.
-pub const DEFAULT_THROUGHPUT: f64 = 2.0e6;
+/// none: half of what the frictional α = 3 ellipses of `arrest bench` (N = 1000) ran at on one
+/// thread of the project's 2-core AMD EPYC VM, 6.5–9×10⁶ (docs/BENCHMARKS.md, session 32), for
+/// slower cluster cores and busy nodes. (2×10⁶ until session 33, measured when the core was
+/// three times slower.)
+pub const DEFAULT_THROUGHPUT: f64 = 4.0e6;
 
 /// Steps allowed for a point's preparation in the estimate (compression, stiffening, settling;
 /// 4–6×10⁵ were recorded for N = 300 at k_n/P = 10³, more at stiffer contacts).
