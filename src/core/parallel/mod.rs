@@ -1,9 +1,12 @@
 //! Deterministic data parallelism. Every pass computes each item (a pair, a particle) from
 //! inputs that do not depend on how the items are split, so the split can follow the hardware:
 //! the items are cut into one contiguous range per thread, each thread takes the same range in
-//! every pass (a [`team`] of threads that stays awake between the passes of a step) and, when
-//! done, the pieces of other ranges not yet taken; per-piece reports are combined in item
-//! order. Results are bit-identical for any number of threads.
+//! every pass (a [`team`] of threads that stays awake between the passes of a step), in pieces
+//! that shrink towards its end, and when done helps the ranges not finished, from their other
+//! end ([`run_claims`]); each thread combines its pieces' reports, and the threads' reports are
+//! combined by an associative and commutative reduction (sums of counts, maxima, "or"), so the
+//! result does not depend on how the pieces fell. Results are bit-identical for any number of
+//! threads.
 //! The number of threads is that of the rayon pool the caller runs in (`--threads`).
 //!
 //! Static ranges keep each thread on the same part of the (height-sorted) packing in every
@@ -18,7 +21,7 @@
 
 mod team;
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 
 /// Default of [`min_items_per_thread`]: below this many items per thread a pass runs on the
@@ -85,9 +88,6 @@ pub fn set_oversubscription(allowed: bool) {
     OVERSUBSCRIBE.store(allowed, Ordering::Relaxed);
 }
 
-/// Pieces of each thread's range of a pass: the units another thread can take over.
-const CHUNKS: usize = 4;
-
 /// How many of a team of `size` threads a pass of `len` items is cut for.
 fn threads_for(len: usize, size: usize) -> usize {
     let min = min_items_per_thread();
@@ -95,12 +95,12 @@ fn threads_for(len: usize, size: usize) -> usize {
 }
 
 /// Run `body(lo, hi)` over the pieces [lo, hi) of `len` items, on this thread's team, and reduce
-/// the reports in item order.
+/// the reports (an associative and commutative `reduce`).
 fn split<R, F, G>(len: usize, body: F, reduce: G) -> Option<R>
 where
     R: Send,
     F: Fn(usize, usize) -> R + Sync,
-    G: Fn(R, R) -> R,
+    G: Fn(R, R) -> R + Sync,
 {
     let size = team_size();
     let threads = threads_for(len, size);
@@ -113,13 +113,105 @@ where
             // item's result is the same however the items are cut).
             return Some(body(0, len));
         };
-        // The pieces' counters and results: on the stack for teams up to STACK_TEAM threads
-        // (no allocation per pass), else on the heap.
-        let next = Slots::<_, STACK_TEAM>::new(threads, |t| AtomicUsize::new(t * CHUNKS));
-        let results =
-            Slots::<_, { STACK_TEAM * CHUNKS }>::new(threads * CHUNKS, |_| Mutex::new(None));
-        run_pieces(team, len, &next, &results, &body, reduce)
+        // Each range's unclaimed items and each member's report: on the stack for teams up to
+        // STACK_TEAM threads (no allocation per pass), else on the heap.
+        assert!(u32::try_from(len).is_ok(), "a pass of {len} items: more than a range can count");
+        let ranges = Slots::<_, STACK_TEAM>::new(threads, |t| {
+            let r = (t + 1) * len / threads - t * len / threads;
+            CacheLine(AtomicU64::new(pack(0, r)))
+        });
+        // One per member of the team: members beyond `threads` only help.
+        let results = Slots::<_, STACK_TEAM>::new(size, |_| CacheLine(Mutex::new(None)));
+        run_claims(team, len, &ranges, &results, &body, reduce)
     })
+}
+
+/// A value alone in its cache line (and the adjacent one, which Zen and Intel cores prefetch in
+/// pairs): written by one thread and read by another, a shared line would move at every write.
+#[repr(align(128))]
+struct CacheLine<T>(T);
+
+/// The front and back of a range's unclaimed items (offsets in the range), in one word, so that
+/// its owner and a helper claim from the two ends with one compare-and-swap.
+fn pack(front: usize, back: usize) -> u64 {
+    debug_assert!(front <= back && back <= u32::MAX as usize);
+    ((front as u64) << 32) | back as u64
+}
+
+/// [`pack`]'s front and back.
+fn unpack(v: u64) -> (usize, usize) {
+    ((v >> 32) as usize, (v & 0xffff_ffff) as usize)
+}
+
+/// The smallest piece claimed (items), unless an eighth of the range is larger; a range's last
+/// piece may be shorter. So a range goes in four to six pieces (half, a quarter, eighths), each
+/// costing a claim and a call; more and smaller pieces measured slower (docs/BENCHMARKS.md,
+/// "Issue 13, seventeenth step").
+const MIN_PIECE: usize = 64;
+
+/// One pass of `len` items on `team`, `ranges.len()` ranges: each thread claims pieces of its
+/// own range from the front, half of what is left each time down to an eighth of the range (so
+/// its pieces shrink towards the end, where a wait for the slowest would start), then helps the
+/// other ranges from their back, a quarter of what is left each time (large pieces when a range
+/// is far behind, small ones near its end). Each thread reduces its own pieces' reports and stores one; those are reduced
+/// in thread order. The reduction is associative and commutative, so the result is the same
+/// however the pieces fell.
+fn run_claims<R, F, G>(
+    team: &mut team::Team,
+    len: usize,
+    ranges: &[CacheLine<AtomicU64>],
+    results: &[CacheLine<Mutex<Option<R>>>],
+    body: &F,
+    reduce: G,
+) -> Option<R>
+where
+    R: Send,
+    F: Fn(usize, usize) -> R + Sync,
+    G: Fn(R, R) -> R + Sync,
+{
+    let threads = ranges.len();
+    team.run(&|t| {
+        let mut acc: Option<R> = None;
+        for owner in (0..threads).map(|k| (t + k) % threads) {
+            let base = owner * len / threads;
+            let state = &ranges[owner].0;
+            let own = owner == t;
+            let min = MIN_PIECE.max(((owner + 1) * len / threads - base) / 8);
+            let mut v = state.load(Ordering::Relaxed);
+            loop {
+                let (f, b) = unpack(v);
+                if f >= b {
+                    break;
+                }
+                let rem = b - f;
+                let (lo, hi, next) = if own {
+                    let s = (rem / 2).max(min).min(rem);
+                    (f, f + s, pack(f + s, b))
+                } else {
+                    let s = (rem / 4).max(min).min(rem);
+                    (b - s, b, pack(f, b - s))
+                };
+                match state.compare_exchange_weak(v, next, Ordering::Relaxed, Ordering::Relaxed) {
+                    Ok(_) => {
+                        let r = body(base + lo, base + hi);
+                        acc = Some(match acc.take() {
+                            Some(a) => reduce(a, r),
+                            None => r,
+                        });
+                        v = state.load(Ordering::Relaxed);
+                    }
+                    Err(now) => v = now,
+                }
+            }
+        }
+        if let Some(a) = acc {
+            *results[t].0.lock().unwrap_or_else(PoisonError::into_inner) = Some(a);
+        }
+    });
+    results
+        .iter()
+        .filter_map(|r| r.0.lock().unwrap_or_else(PoisonError::into_inner).take())
+        .reduce(&reduce)
 }
 
 /// Teams up to this size keep a pass's bookkeeping on the stack.
@@ -152,44 +244,6 @@ impl<T, const N: usize> std::ops::Deref for Slots<T, N> {
     }
 }
 
-/// One pass of `len` items on `team`, cut into `results.len()` pieces, `CHUNKS` per thread, with
-/// `next[t]` the next piece of thread t's range (starting at t × CHUNKS).
-fn run_pieces<R, F, G>(
-    team: &mut team::Team,
-    len: usize,
-    next: &[AtomicUsize],
-    results: &[Mutex<Option<R>>],
-    body: &F,
-    reduce: G,
-) -> Option<R>
-where
-    R: Send,
-    F: Fn(usize, usize) -> R + Sync,
-    G: Fn(R, R) -> R,
-{
-    let threads = next.len();
-    let chunks = results.len();
-    // Thread t's range in CHUNKS pieces; each thread does its own range's pieces first (the
-    // same items in every pass), then any piece another thread has not taken (one the system is
-    // not running, or slow), so no thread waits for one that does not come.
-    team.run(&|t| {
-        for owner in (0..threads).map(|k| (t + k) % threads) {
-            loop {
-                let c = next[owner].fetch_add(1, Ordering::Relaxed);
-                if c >= (owner + 1) * CHUNKS {
-                    break;
-                }
-                let r = body(c * len / chunks, (c + 1) * len / chunks);
-                *results[c].lock().unwrap_or_else(PoisonError::into_inner) = Some(r);
-            }
-        }
-    });
-    results
-        .iter()
-        .filter_map(|r| r.lock().unwrap_or_else(PoisonError::into_inner).take())
-        .reduce(reduce)
-}
-
 /// Process `data` by contiguous ranges; `f(base, range)` gets the index of the range's first item.
 /// Reports are reduced with `reduce` (associative and commutative).
 pub fn map_reduce<T, R, F, G>(data: &mut [T], f: F, reduce: G) -> Option<R>
@@ -197,7 +251,7 @@ where
     T: Send,
     R: Send,
     F: Fn(usize, &mut [T]) -> R + Sync,
-    G: Fn(R, R) -> R,
+    G: Fn(R, R) -> R + Sync,
 {
     let len = data.len();
     let a = Shared::new(data);
@@ -222,7 +276,7 @@ where
     D: Send,
     R: Send,
     F: Fn(usize, &mut [A], &mut [B], &mut [C], &mut [D]) -> R + Sync,
-    G: Fn(R, R) -> R,
+    G: Fn(R, R) -> R + Sync,
 {
     let len = a.len();
     let d_empty = d.is_empty();
@@ -292,6 +346,46 @@ mod tests {
         assert_eq!(items, 4097);
         assert!(ranges > 1, "split into {ranges} ranges");
         assert!(a.iter().enumerate().all(|(k, &x)| x == k as u32));
+    }
+
+    #[test]
+    fn a_slow_range_is_helped_from_its_back_and_every_item_runs_once() {
+        set_oversubscription(true);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let pieces = Mutex::new(Vec::new());
+        let helped = AtomicBool::new(false);
+        let mut v = vec![0u32; 4096];
+        pool.install(|| {
+            map_reduce(
+                &mut v,
+                |base, s| {
+                    // The first range's owner is slow: its first piece waits (up to 10 s) until
+                    // the other thread, done with its own range, has taken the first range's
+                    // last piece.
+                    if base == 0 {
+                        let start = std::time::Instant::now();
+                        while !helped.load(Ordering::Acquire) && start.elapsed().as_secs() < 10 {
+                            std::thread::sleep(std::time::Duration::from_millis(1));
+                        }
+                    } else if base < 2048 {
+                        helped.store(true, Ordering::Release);
+                    }
+                    s.iter_mut().for_each(|x| *x += 1);
+                    pieces.lock().unwrap().push((base, base + s.len()));
+                },
+                |_, _| (),
+            )
+        });
+        assert!(v.iter().all(|&x| x == 1), "every item once");
+        let mut pieces = pieces.into_inner().unwrap();
+        pieces.sort();
+        assert!(pieces.windows(2).all(|w| w[0].1 == w[1].0), "{pieces:?}");
+        assert_eq!(pieces.first().map(|p| p.0), Some(0));
+        assert_eq!(pieces.last().map(|p| p.1), Some(4096));
+        // The owner's first claim is half its range; the helper's, a quarter of the rest from
+        // the back (at least an eighth of the range).
+        assert!(pieces.contains(&(0, 1024)), "{pieces:?}");
+        assert!(pieces.contains(&(1792, 2048)), "{pieces:?}");
     }
 
     #[test]
