@@ -1,5 +1,5 @@
-//! The step pipeline: one Heun (or Euler) step of a [`System`](super::System) and the scratch buffers it owns
-//! ([`StepBuffers`]). One step:
+//! The step pipeline: one Heun (or Euler) step of a [`System`](super::System) and the scratch
+//! buffers it owns ([`StepBuffers`]). One step:
 //! 1. rebuild the pair list if some particle's boundary may have moved more than half the skin
 //!    ([`rebuild`]);
 //! 2. stage 0 at (S_n, t_n): the contact law over the pairs ([`contact_law`]), then the particle
@@ -13,9 +13,9 @@
 //!
 //! Evaluations are pure functions of the state: warm starts are read from the state and written
 //! to stage buffers, committed only at the end of the step. So an evaluation requested between
-//! steps (for a measurement, [`System::evaluated`](super::System::evaluated)) is reused by the next step and changes
-//! nothing: a measured and an unmeasured run are bit-identical, and so is a run saved and
-//! reloaded at any step.
+//! steps (for a measurement, [`System::evaluated`](super::System::evaluated)) is reused by the
+//! next step and changes nothing: a measured and an unmeasured run are bit-identical, and so is
+//! a run saved and reloaded at any step.
 //!
 //! [`contact_law`]: super::contact_law
 //! [`motion`]: super::motion

@@ -146,16 +146,16 @@ fn unpack(v: u64) -> (usize, usize) {
 /// The smallest piece claimed (items), unless an eighth of the range is larger; a range's last
 /// piece may be shorter. So a range goes in four to six pieces (half, a quarter, eighths), each
 /// costing a claim and a call; more and smaller pieces measured slower (docs/BENCHMARKS.md,
-/// "Issue 13, seventeenth step").
+/// "Issue 13, eighteenth step").
 const MIN_PIECE: usize = 64;
 
 /// One pass of `len` items on `team`, `ranges.len()` ranges: each thread claims pieces of its
 /// own range from the front, half of what is left each time down to an eighth of the range (so
 /// its pieces shrink towards the end, where a wait for the slowest would start), then helps the
 /// other ranges from their back, a quarter of what is left each time (large pieces when a range
-/// is far behind, small ones near its end). Each thread reduces its own pieces' reports and stores one; those are reduced
-/// in thread order. The reduction is associative and commutative, so the result is the same
-/// however the pieces fell.
+/// is far behind, small ones near its end). Each thread reduces its own pieces' reports and
+/// stores one; those are reduced in thread order. The reduction is associative and commutative,
+/// so the result is the same however the pieces fell.
 fn run_claims<R, F, G>(
     team: &mut team::Team,
     len: usize,

@@ -17,9 +17,10 @@
 //!   κ⁻¹ is the strain of the relaxation from the pre-sheared order to the non-directional
 //!   state, so a fit counts only if its plateau A∞ lies more than half of the way there (closer
 //!   to the non-directional S2 — a random preparation's of the same scene among the sweeps read
-//!   (`kappa::non_directional_s2`), else 0 — than to the start). A run that covered less than half of the way (an arrested plateau, a drift, no
-//!   change) is drawn as a lower bound: had S2 relaxed exponentially towards the
-//!   non-directional state, covering less than half in a strain L means κ⁻¹ > L/ln 2.
+//!   (`kappa::non_directional_s2`), else 0 — than to the start). A run that covered less than
+//!   half of the way (an arrested plateau, a drift, no change) is drawn as a lower bound: had S2
+//!   relaxed exponentially towards the non-directional state, covering less than half in a
+//!   strain L means κ⁻¹ > L/ln 2.
 //! - `kappa-amplitude`: the same against γ0 at μp = 0, normalised at the largest γ0 (SI).
 //! - `evolution`: θ_{e·ŷ}, S2, φ and Z per cycle against the accumulated strain (Fig. 1 and the
 //!   SI evolutions), frictional runs left, frictionless right (one column if the sweeps have
