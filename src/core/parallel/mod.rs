@@ -144,8 +144,8 @@ fn unpack(v: u64) -> (usize, usize) {
 }
 
 /// The smallest piece claimed (items), unless an eighth of the range is larger; a range's last
-/// piece may be shorter. So a range goes in four to six pieces (half, a quarter, eighths), each
-/// costing a claim and a call; more and smaller pieces measured slower (docs/BENCHMARKS.md,
+/// piece may be shorter. So a range goes in four or five pieces (a half, a quarter, eighths),
+/// each costing a claim and a call; more and smaller pieces measured slower (docs/BENCHMARKS.md,
 /// "Issue 13, eighteenth step").
 const MIN_PIECE: usize = 64;
 
