@@ -37,10 +37,8 @@ def parse_throughput(stdout):
     return json.loads(stdout.strip().splitlines()[-1])["particle_steps_per_sec"] / 1e6
 
 
-def throughput(binary, threads, cache, bench_args, pin=False):
-    """Million particle-steps per second (the bench's median); with `pin`, on cores
-    0 … threads − 1."""
-    cores = list(range(threads)) if pin else None
+def throughput(binary, threads, cache, bench_args, cores=None):
+    """Million particle-steps per second (the bench's median), pinned to `cores` if given."""
     out = subprocess.run(bench_command(binary, threads, cache, bench_args, cores),
                          capture_output=True, text=True, check=True).stdout
     return parse_throughput(out)
@@ -48,9 +46,7 @@ def throughput(binary, threads, cache, bench_args, pin=False):
 
 def ceiling_round(binary, cache, bench_args):
     """One round of `--ceiling`: (alone on core 0, alone on core 1, together on 0, on 1)."""
-    alone = lambda core: parse_throughput(subprocess.run(
-        bench_command(binary, 1, cache, bench_args, [core]),
-        capture_output=True, text=True, check=True).stdout)
+    alone = lambda core: throughput(binary, 1, cache, bench_args, [core])
     a0 = alone(0)
     procs = [subprocess.Popen(bench_command(binary, 1, cache, bench_args, [core]),
                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
@@ -91,7 +87,9 @@ def main():
         return
     for r in range(a.rounds):
         order = (1, 2) if r % 2 == 0 else (2, 1)
-        v = {t: throughput(a.binary, t, a.cache, bench_args, a.pin) for t in order}
+        # With --pin, t threads on cores 0 … t − 1.
+        pin = lambda t: list(range(t)) if a.pin else None
+        v = {t: throughput(a.binary, t, a.cache, bench_args, pin(t)) for t in order}
         ratios.append(v[2] / v[1])
         print(f"round {r}: one thread {v[1]:.3f}, two {v[2]:.3f} M/s; scaling {ratios[-1]:.3f}",
               flush=True)

@@ -35,10 +35,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Particle-steps per second per thread assumed for wall-time estimates when the spec gives
-/// none: half of what the frictional α = 3 ellipses of `arrest bench` (N = 1000) ran at on one
-/// thread of the project's 2-core AMD EPYC VM, 6.5–9×10⁶ (docs/BENCHMARKS.md, session 32), for
-/// slower cluster cores and busy nodes. (2×10⁶ until session 33, measured when the core was
-/// three times slower.)
+/// none: about half of what the frictional α = 3 ellipses of `arrest bench` (N = 1000) ran at
+/// on one thread of the project's 2-core AMD EPYC VM, 5.8–9.7×10⁶ (docs/BENCHMARKS.md, sessions
+/// 32–33), for slower cluster cores and busy nodes.
 pub const DEFAULT_THROUGHPUT: f64 = 4.0e6;
 
 /// Steps allowed for a point's preparation in the estimate (compression, stiffening, settling;

@@ -117,13 +117,18 @@ where
         // STACK_TEAM threads (no allocation per pass), else on the heap.
         assert!(u32::try_from(len).is_ok(), "a pass of {len} items: more than a range can count");
         let ranges = Slots::<_, STACK_TEAM>::new(threads, |t| {
-            let r = (t + 1) * len / threads - t * len / threads;
-            CacheLine(AtomicU64::new(pack(0, r)))
+            let (lo, hi) = range_of(t, len, threads);
+            CacheLine(AtomicU64::new(pack(0, hi - lo)))
         });
         // One per member of the team: members beyond `threads` only help.
         let results = Slots::<_, STACK_TEAM>::new(size, |_| CacheLine(Mutex::new(None)));
         run_claims(team, len, &ranges, &results, &body, reduce)
     })
+}
+
+/// Thread t's range [lo, hi) of `len` items cut into `threads` ranges.
+fn range_of(t: usize, len: usize, threads: usize) -> (usize, usize) {
+    (t * len / threads, (t + 1) * len / threads)
 }
 
 /// A value alone in its cache line (and the adjacent one, which Zen and Intel cores prefetch in
@@ -173,10 +178,10 @@ where
     team.run(&|t| {
         let mut acc: Option<R> = None;
         for owner in (0..threads).map(|k| (t + k) % threads) {
-            let base = owner * len / threads;
+            let (base, end) = range_of(owner, len, threads);
             let state = &ranges[owner].0;
             let own = owner == t;
-            let min = MIN_PIECE.max(((owner + 1) * len / threads - base) / 8);
+            let min = MIN_PIECE.max((end - base) / 8);
             let mut v = state.load(Ordering::Relaxed);
             loop {
                 let (f, b) = unpack(v);
@@ -371,21 +376,25 @@ mod tests {
                         helped.store(true, Ordering::Release);
                     }
                     s.iter_mut().for_each(|x| *x += 1);
-                    pieces.lock().unwrap().push((base, base + s.len()));
+                    let thread = std::thread::current().id();
+                    pieces.lock().unwrap().push((base, base + s.len(), thread));
                 },
                 |_, _| (),
             )
         });
         assert!(v.iter().all(|&x| x == 1), "every item once");
-        let mut pieces = pieces.into_inner().unwrap();
+        let in_order = pieces.into_inner().unwrap();
+        // The owner's first claim is half its range; the helper's first piece of it, a quarter
+        // of the rest taken from the back (at least an eighth of the range).
+        let owner = in_order.iter().find(|p| p.0 == 0).map(|p| p.2);
+        assert!(in_order.iter().any(|p| (p.0, p.1) == (0, 1024)), "{in_order:?}");
+        let helped_first = in_order.iter().find(|p| p.0 < 2048 && Some(p.2) != owner);
+        assert_eq!(helped_first.map(|p| (p.0, p.1)), Some((1792, 2048)), "{in_order:?}");
+        let mut pieces: Vec<(usize, usize)> = in_order.iter().map(|p| (p.0, p.1)).collect();
         pieces.sort();
         assert!(pieces.windows(2).all(|w| w[0].1 == w[1].0), "{pieces:?}");
         assert_eq!(pieces.first().map(|p| p.0), Some(0));
         assert_eq!(pieces.last().map(|p| p.1), Some(4096));
-        // The owner's first claim is half its range; the helper's, a quarter of the rest from
-        // the back (at least an eighth of the range).
-        assert!(pieces.contains(&(0, 1024)), "{pieces:?}");
-        assert!(pieces.contains(&(1792, 2048)), "{pieces:?}");
     }
 
     #[test]

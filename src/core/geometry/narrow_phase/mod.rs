@@ -856,7 +856,7 @@ pub fn grown_apart_on_centre_line(
 /// only keep a pair.
 pub fn grown_apart_scaled(ei: &Ellipse, ej: &Ellipse, rx: f64, ry: f64, margin: f64) -> bool {
     let sigma = (1.0 + margin / ei.b.min(ej.b)) * (1.0 + 1e-9);
-    // F ≥ 1 is the solver's proof of separation (an overlap returns F = 0); it also refuses a NaN.
+    // F ≥ 1 is the solver's proof of separation (an overlap returns F < 1); it also refuses a NaN.
     perram_wertheim(ei, ej, rx / sigma, ry / sigma, 0.5).value >= 1.0
 }
 
